@@ -1,0 +1,42 @@
+# ppcrl: the two set-up commands are `make run` and `make test` (see README.md).
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: run test lint bench reproduce campaign clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+
+$(STAMP): $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install -q -e ".[campaign,test]"
+	touch $(STAMP)
+
+## install and run the default scenario, writing runs/paper/
+run: $(STAMP)
+	$(BIN)/ppcrl run paper --out runs/paper
+
+## install everything (every extra, test tools) and run the whole suite, no skips
+test: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/mypy
+	$(BIN)/python -m pytest -q -p no:cacheprovider
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/mypy
+
+bench: $(STAMP)
+	$(BIN)/ppcrl bench --json runs/bench.json
+
+reproduce: $(STAMP)
+	$(BIN)/ppcrl reproduce --out docs/report
+
+campaign: $(STAMP)
+	$(BIN)/ppcrl campaign robustness --out runs/robustness
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

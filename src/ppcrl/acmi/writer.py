@@ -1,0 +1,320 @@
+"""Write a formation flight as a Tacview ACMI 2.2 text recording.
+
+Follows /work/shared/design/tacview-acmi.md: UTF-8 with a leading BOM, LF line endings, the two
+mandatory header lines, global properties on object 0, then ``#<t>`` frames in which every object
+has a full 6-field transform ``T=Lon|Lat|Alt|Roll|Pitch|Yaw`` (lon/lat as offsets from the
+reference point). Local north/east/up metres are converted to geodetic with pymap3d.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import secrets
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pymap3d
+
+G0 = 9.80665
+"""Standard gravity, m/s^2."""
+
+COLORS = ("Red", "Orange", "Yellow", "Green", "Cyan", "Blue", "Violet")
+"""Object colours Tacview knows."""
+
+EVENT_KINDS = (
+    "Message",
+    "Bookmark",
+    "Debug",
+    "LeftArea",
+    "Destroyed",
+    "TakenOff",
+    "Landed",
+    "Timeout",
+)
+"""Event types of the global object."""
+
+_ISO_UTC = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}(\.\d+)?Z$")
+
+
+def roll_from_turn(
+    v: npt.ArrayLike, psi_dot: npt.ArrayLike, g: float = G0
+) -> npt.NDArray[np.float64]:
+    """Bank angle (rad) of a coordinated level turn: ``tan(phi) = v * psi_dot / g``.
+
+    ``v`` is airspeed (m/s) and ``psi_dot`` the course rate (rad/s, positive clockwise from north,
+    i.e. a right turn), broadcast against each other (any shapes). A right turn gives a positive
+    roll (right wing down), as ACMI expects. Returns an array (0-d for scalar inputs).
+    """
+    if not g > 0:
+        raise ValueError(f"g must be positive, got {g}")
+    return np.asarray(np.arctan(np.asarray(v, float) * np.asarray(psi_dot, float) / g))
+
+
+@dataclass(frozen=True, kw_only=True)
+class AcmiObject:
+    """Static properties of one recorded aircraft.
+
+    ``slot``: position in the formation, the lowest is the leader. ``color`` is one of
+    :data:`COLORS`. ``callsign`` is written as ``CallSign`` when given.
+    """
+
+    name: str
+    type: str = "Air+FixedWing"
+    color: str
+    group: str
+    slot: int
+    callsign: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class AcmiEvent:
+    """An event on the global object, written as ``0,Event=<kind>|<id>|<text>``.
+
+    ``t`` (s) is placed in the last frame at or before it. ``kind`` is one of :data:`EVENT_KINDS`.
+    ``object_index`` indexes the ``objects`` list (ACMI id ``index + 1``); ``None`` means the
+    global object (id ``0``). ``text`` may hold commas and newlines but no backslash.
+    """
+
+    t: float
+    kind: str
+    object_index: int | None
+    text: str
+
+
+def acmi_id(index: int) -> str:
+    """ACMI id of object ``index`` (0-based) of the list: hexadecimal of ``index + 1``."""
+    return f"{index + 1:x}"
+
+
+def write_acmi(
+    path: str | os.PathLike[str],
+    *,
+    t: npt.ArrayLike,
+    positions: npt.ArrayLike,
+    psi: npt.ArrayLike,
+    theta: npt.ArrayLike,
+    roll: npt.ArrayLike,
+    objects: Sequence[AcmiObject],
+    origin_lat_deg: float,
+    origin_lon_deg: float,
+    origin_alt_m: float,
+    reference_time: str = "2026-05-25T00:00:00Z",
+    title: str = "ppcrl run",
+    data_source: str = "ppcrl",
+    events: Sequence[AcmiEvent] = (),
+    compress: bool = False,
+) -> Path:
+    """Write an ACMI 2.2 recording of ``M`` aircraft over ``T`` instants, atomically.
+
+    Args:
+        path: output file. With ``compress=True`` a zip (deflate) is written there holding the
+            single member ``<stem>.txt.acmi`` (``flight.zip.acmi`` -> ``flight.txt.acmi``).
+        t: (T,) seconds since ``reference_time``, non-decreasing; frames are written to 0.01 s.
+        positions: (T, M, 3) local metres, x = north, y = east, z = up above ``origin_alt_m``.
+        psi: (T, M) course, rad, clockwise from north (written as yaw in [0, 360) deg).
+        theta: (T, M) pitch, rad, nose up positive, within [-pi/2, pi/2].
+        roll: (T, M) roll, rad, right wing down positive (see :func:`roll_from_turn`).
+        objects: M aircraft; object ``k`` gets ACMI id ``hex(k + 1)``.
+        origin_lat_deg, origin_lon_deg, origin_alt_m: geodetic origin of the local frame (deg,
+            deg, metres above the ellipsoid); it is also the file's reference point.
+        reference_time: ISO-8601 UTC time of ``t = 0``.
+        title, data_source: global ``Title`` and ``DataSource``.
+        events: events, each written in the last frame at or before its time.
+        compress: write a ``.zip.acmi`` instead of plain text.
+
+    Returns the path written. Raises ``ValueError`` naming the argument and the broken rule.
+    """
+    tt, pos, angles = _validate_arrays(t, positions, psi, theta, roll, len(objects))
+    _validate_meta(objects, origin_lat_deg, origin_lon_deg, origin_alt_m, reference_time)
+    _check_text("title", title)
+    _check_text("data_source", data_source)
+    frame_events = _place_events(events, tt, len(objects))
+    lines = [
+        "FileType=text/acmi/tacview",
+        "FileVersion=2.2",
+        f"0,ReferenceTime={reference_time}",
+        f"0,ReferenceLongitude={float(origin_lon_deg)!r}",
+        f"0,ReferenceLatitude={float(origin_lat_deg)!r}",
+        f"0,Title={_escape(title)}",
+        f"0,DataSource={_escape(data_source)}",
+    ]
+    transforms = _transforms(pos, angles, origin_lat_deg, origin_lon_deg, origin_alt_m)
+    ids = [acmi_id(k) for k in range(len(objects))]
+    first = [_static_props(o) for o in objects]
+    for k in range(tt.size):
+        lines.append(f"#{_fmt_time(float(tt[k]))}")
+        for j, tr in enumerate(transforms[k]):
+            lines.append(f"{ids[j]},T={tr}{first[j] if k == 0 else ''}")
+        lines.extend(frame_events.get(k, ()))
+    data = ("\ufeff" + "\n".join(lines) + "\n").encode("utf-8")
+    out = Path(path)
+    if compress:
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr(_member_name(out), data)
+        data = buf.getvalue()
+    atomic_write_bytes(out, data)
+    return out
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file next to ``path``, then ``os.replace`` it into place."""
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _member_name(path: Path) -> str:
+    name = path.name
+    for suffix in (".zip.acmi", ".txt.acmi", ".acmi", ".zip"):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            name = name[: -len(suffix)]
+            break
+    return f"{name}.txt.acmi"
+
+
+def _validate_arrays(
+    t: npt.ArrayLike,
+    positions: npt.ArrayLike,
+    psi: npt.ArrayLike,
+    theta: npt.ArrayLike,
+    roll: npt.ArrayLike,
+    n_objects: int,
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    tt = np.asarray(t, dtype=float)
+    if tt.ndim != 1 or tt.size == 0:
+        raise ValueError(f"t must be a non-empty 1-D array of seconds, got shape {tt.shape}")
+    shape = (tt.size, n_objects)
+    pos = np.asarray(positions, dtype=float)
+    if pos.shape != (*shape, 3):
+        raise ValueError(f"positions must have shape (T, M, 3) = {(*shape, 3)}, got {pos.shape}")
+    named = {"t": tt, "positions": pos}
+    for name, value in (("psi", psi), ("theta", theta), ("roll", roll)):
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != shape:
+            raise ValueError(f"{name} must have shape (T, M) = {shape}, got {arr.shape}")
+        named[name] = arr
+    for name, arr in named.items():
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite (found NaN or inf)")
+    bad = np.flatnonzero(np.diff(tt) < 0)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"t must be non-decreasing (t[{i + 1}]={tt[i + 1]} < t[{i}]={tt[i]})")
+    if np.any(np.abs(named["theta"]) > np.pi / 2 + 1e-12):
+        raise ValueError("theta must lie within [-pi/2, pi/2] rad")
+    return tt, pos, (named["roll"], named["theta"], named["psi"])
+
+
+def _validate_meta(
+    objects: Sequence[AcmiObject], lat0: float, lon0: float, h0: float, reference_time: str
+) -> None:
+    if len(objects) == 0:
+        raise ValueError("objects must hold at least one AcmiObject")
+    for k, o in enumerate(objects):
+        if not isinstance(o, AcmiObject):
+            raise ValueError(f"objects[{k}] must be an AcmiObject, got {type(o).__name__}")
+        for field in ("name", "type", "group"):
+            _check_text(f"objects[{k}].{field}", getattr(o, field), allow_empty=False)
+        if o.callsign is not None:
+            _check_text(f"objects[{k}].callsign", o.callsign, allow_empty=False)
+        if o.color not in COLORS:
+            raise ValueError(f"objects[{k}].color must be one of {COLORS}, got {o.color!r}")
+        if isinstance(o.slot, bool) or not isinstance(o.slot, int | np.integer):
+            raise ValueError(f"objects[{k}].slot must be an int, got {o.slot!r}")
+    if not (np.isfinite(lat0) and -90.0 <= lat0 <= 90.0):
+        raise ValueError(f"origin_lat_deg must be finite within [-90, 90], got {lat0}")
+    if not (np.isfinite(lon0) and -180.0 <= lon0 <= 180.0):
+        raise ValueError(f"origin_lon_deg must be finite within [-180, 180], got {lon0}")
+    if not np.isfinite(h0):
+        raise ValueError(f"origin_alt_m must be finite, got {h0}")
+    if not _ISO_UTC.match(reference_time):
+        raise ValueError(
+            f"reference_time must be ISO-8601 UTC like 2026-05-25T00:00:00Z, got {reference_time!r}"
+        )
+
+
+def _check_text(
+    name: str, value: object, *, allow_empty: bool = True, newline: bool = False
+) -> None:
+    if not isinstance(value, str):
+        raise ValueError(f"{name} must be a str, got {type(value).__name__}")
+    if not allow_empty and not value:
+        raise ValueError(f"{name} must not be empty")
+    if "\\" in value or "\r" in value or (not newline and "\n" in value):
+        raise ValueError(f"{name} must not contain a backslash, CR or newline: {value!r}")
+
+
+def _place_events(
+    events: Sequence[AcmiEvent], t: np.ndarray, n_objects: int
+) -> dict[int, list[str]]:
+    """Map frame index -> event lines; an event goes to the last frame at or before its time."""
+    out: dict[int, list[str]] = {}
+    for k, ev in enumerate(events):
+        if not isinstance(ev, AcmiEvent):
+            raise ValueError(f"events[{k}] must be an AcmiEvent, got {type(ev).__name__}")
+        if ev.kind not in EVENT_KINDS:
+            raise ValueError(f"events[{k}].kind must be one of {EVENT_KINDS}, got {ev.kind!r}")
+        if not (np.isfinite(ev.t) and t[0] - 1e-9 <= ev.t <= t[-1] + 1e-9):
+            raise ValueError(f"events[{k}].t must lie within [t[0], t[-1]], got {ev.t}")
+        idx = ev.object_index
+        if idx is not None and not (isinstance(idx, int | np.integer) and 0 <= idx < n_objects):
+            raise ValueError(f"events[{k}].object_index must be None or in [0, {n_objects})")
+        _check_text(f"events[{k}].text", ev.text, newline=True)
+        frame = max(int(np.searchsorted(t, ev.t + 1e-9, side="right")) - 1, 0)
+        obj = "0" if idx is None else acmi_id(int(idx))
+        out.setdefault(frame, []).append(f"0,Event={ev.kind}|{obj}|{_escape(ev.text)}")
+    return out
+
+
+def _transforms(
+    pos: np.ndarray,
+    angles: tuple[np.ndarray, np.ndarray, np.ndarray],
+    lat0: float,
+    lon0: float,
+    h0: float,
+) -> list[list[str]]:
+    """(T, M) nested lists of ``dLon|dLat|Alt|Roll|Pitch|Yaw`` strings."""
+    lat, lon, alt = pymap3d.enu2geodetic(pos[..., 1], pos[..., 0], pos[..., 2], lat0, lon0, h0)
+    dlon = np.mod(np.asarray(lon) - lon0 + 180.0, 360.0) - 180.0
+    dlat = np.asarray(lat) - lat0
+    roll_deg, pitch_deg, yaw_deg = (np.round(np.degrees(a), 1) for a in angles)
+    roll_deg = np.mod(roll_deg + 180.0, 360.0) - 180.0
+    yaw_deg = np.mod(yaw_deg, 360.0)
+    cols = [np.round(dlon, 7), np.round(dlat, 7), np.round(np.asarray(alt), 2)]
+    cols += [np.round(roll_deg, 1), np.round(pitch_deg, 1), np.round(yaw_deg, 1)]
+    stacked = np.stack(cols, axis=-1) + 0.0  # + 0.0 turns -0.0 into 0.0
+    fmt = "{:.7f}|{:.7f}|{:.2f}|{:.1f}|{:.1f}|{:.1f}".format
+    return [[fmt(*row) for row in frame] for frame in stacked.tolist()]
+
+
+def _static_props(o: AcmiObject) -> str:
+    props = f",Name={_escape(o.name)},Type={_escape(o.type)},Color={o.color}"
+    props += f",Group={_escape(o.group)},Slot={int(o.slot)}"
+    if o.callsign is not None:
+        props += f",CallSign={_escape(o.callsign)}"
+    return props
+
+
+def _escape(text: str) -> str:
+    """Escape a text value: comma as ``\\,``, newline as a ``\\`` line continuation."""
+    return text.replace(",", "\\,").replace("\n", "\\\n")
+
+
+def _fmt_time(x: float) -> str:
+    s = f"{x:.2f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s

@@ -1,0 +1,137 @@
+"""The formation control law: PPC error transformation → actor–critic → commands.
+
+Paper law (22), printed:  U = −G_vᵀ (c e + e Ψ̂ ‖φ‖²/(2a²)) − ½ G_vᵀ χ̂_aᵀ φ,
+with G_v = diag(ν) G and G = [0₃ₓ₃; diag(η)]. G has zero position rows, so the printed
+law never feeds back the position error (notes §2.1). The working design (notes §3) keeps
+the structure but applies it to the position errors and turns the result into a velocity
+correction U_p (m/s) added to the leader's velocity:
+
+  U_p = −ν ⊙ (c e + e Ψ̂ ‖φ‖²/(2a²) + ½ χ̂_aᵀ φ) + ω ζ̇/ζ          (kind PPC_RL)
+
+The last term is the funnel feed-forward −Γ/ν. NO_RL drops the actor term; NO_PPC uses the
+raw error (e = ω, ν = 1, no feed-forward); LITERAL is (22) as printed on the 6-vector
+ξ = [ω; Δφ] with a leader feed-forward U = φ_r + U_22. See docs/design.md.
+"""
+
+import math
+
+import numpy as np
+
+from ppcrl.core import layout as L
+from ppcrl.core.frame import wrap
+from ppcrl.core.funnel import transform
+from ppcrl.core.jit import jit
+from ppcrl.core.rbf import basis
+
+
+@jit
+def velocity_command(ux, uy, uz, lvx, lvy, lvz, lpsi, lv,  # type: ignore[no-untyped-def]
+                     v, psi, eta_v, p, i):
+    """Saturate U_p in the leader's heading frame and turn V_d = V_r + U_p into (v*, ψ*, θ*).
+
+    Along-track the commanded speed stays in [ALONG_MIN, ALONG_MAX]·v_r, cross-track and
+    vertical corrections within ±CROSS·v_r and ±VERT·v_r, which keeps V_d from pointing
+    backwards. Returns the commands and the saturated correction.
+    """
+    ch = math.cos(lpsi)
+    sh = math.sin(lpsi)
+    along = ux * ch + uy * sh
+    cross = -ux * sh + uy * ch
+    along = min(max(along, (p[L.ALONG_MIN, i] - 1.0) * lv), (p[L.ALONG_MAX, i] - 1.0) * lv)
+    cmax = p[L.CROSS, i] * lv
+    cross = min(max(cross, -cmax), cmax)
+    vmax = p[L.VERT, i] * lv
+    uz = min(max(uz, -vmax), vmax)
+    ux = along * ch - cross * sh
+    uy = along * sh + cross * ch
+    vx = lvx + ux
+    vy = lvy + uy
+    vz = lvz + uz
+    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    v_d = min(max(speed, p[L.V_MIN, i]), p[L.V_MAX, i])
+    psi_d = math.atan2(vy, vx)
+    th_d = math.asin(min(max(vz / max(speed, 1e-9), -1.0), 1.0))
+    pmax = p[L.PITCH_MAX, i]
+    th_d = min(max(th_d, -pmax), pmax)
+    v_cmd = v + p[L.K_V, i] / eta_v * (v_d - v)
+    psi_cmd = psi + wrap(psi_d - psi)
+    return v_cmd, psi_cmd, th_d
+
+
+@jit
+def control(kind, w, zeta, zeta_dot, leader, v, psi, th,  # type: ignore[no-untyped-def]
+            psi_hat, ca, centres, widths, p, i, e, phi, out):
+    """Commands for one follower.
+
+    w, zeta, zeta_dot: (3,) measured position error ω (m), funnel ζ and ζ̇.
+    leader: (6,) leader state used by the controller (x, y, z, v, ψ, θ).
+    ca: (L, 3) actor weights; centres (L, 3|6), widths (L,); p, i: parameter rows, column.
+    e (6,), phi (L,), out (3,): scratch filled with the transformed error, basis, actor output.
+    Returns (v*, ψ*, θ*, s = ‖φ‖², Ψ̂ drive eᵀe s/(2a²), e-dimension used).
+    """
+    c = p[L.GAIN_C, i]
+    a2 = 2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i]
+    lv = leader[3]
+    cth = math.cos(leader[5])
+    lvx = lv * cth * math.cos(leader[4])
+    lvy = lv * cth * math.sin(leader[4])
+    lvz = lv * math.sin(leader[5])
+    if kind == L.LITERAL:
+        rel0 = v - leader[3]
+        rel1 = wrap(psi - leader[4])
+        rel2 = th - leader[5]
+        nu3 = np.empty(3)
+        for k in range(3):
+            e[k], _, _ = transform(w[k], zeta[k])
+        e[3], nu3[0], _ = transform(rel0, zeta[0])
+        e[4], nu3[1], _ = transform(rel1, zeta[1])
+        e[5], nu3[2], _ = transform(rel2, zeta[2])
+        s = basis(e[:6], centres, widths, phi)
+        ee = 0.0
+        for k in range(6):
+            ee += e[k] * e[k]
+        gain = psi_hat * s / a2
+        # out = χ̂_aᵀφ on the attitude rows
+        for k in range(3):
+            acc = 0.0
+            for j in range(phi.shape[0]):
+                acc += ca[j, k] * phi[j]
+            out[k] = acc
+        u0 = -p[L.ETA_NOM, i] * nu3[0] * (c * e[3] + e[3] * gain + 0.5 * out[0])
+        u1 = -p[L.ETA_NOM + 1, i] * nu3[1] * (c * e[4] + e[4] * gain + 0.5 * out[1])
+        u2 = -p[L.ETA_NOM + 2, i] * nu3[2] * (c * e[5] + e[5] * gain + 0.5 * out[2])
+        v_cmd = min(max(leader[3] + u0, p[L.V_MIN, i]), p[L.V_MAX, i])
+        pmax = p[L.PITCH_MAX, i]
+        th_cmd = min(max(leader[5] + u2, -pmax), pmax)
+        return v_cmd, leader[4] + u1, th_cmd, s, ee * s / a2
+    nu0 = 1.0
+    nu1 = 1.0
+    nu2 = 1.0
+    if kind == L.NO_PPC:
+        e[0] = w[0]
+        e[1] = w[1]
+        e[2] = w[2]
+    else:
+        e[0], nu0, _ = transform(w[0], zeta[0])
+        e[1], nu1, _ = transform(w[1], zeta[1])
+        e[2], nu2, _ = transform(w[2], zeta[2])
+    s = basis(e[:3], centres, widths, phi)
+    ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    gain = c + psi_hat * s / a2
+    for k in range(3):
+        acc = 0.0
+        if kind != L.NO_RL:
+            for j in range(phi.shape[0]):
+                acc += ca[j, k] * phi[j]
+        out[k] = acc
+    ux = -nu0 * (gain * e[0] + 0.5 * out[0])
+    uy = -nu1 * (gain * e[1] + 0.5 * out[1])
+    uz = -nu2 * (gain * e[2] + 0.5 * out[2])
+    if kind != L.NO_PPC:
+        ux += w[0] * zeta_dot[0] / zeta[0]
+        uy += w[1] * zeta_dot[1] / zeta[1]
+        uz += w[2] * zeta_dot[2] / zeta[2]
+    v_cmd, psi_cmd, th_cmd = velocity_command(
+        ux, uy, uz, lvx, lvy, lvz, leader[4], lv, v, psi, p[L.ETA_NOM, i], p, i
+    )
+    return v_cmd, psi_cmd, th_cmd, s, ee * s / a2

@@ -1,0 +1,28 @@
+"""Gaussian radial basis (Appendix A): φ_j(e) = exp(−‖e − c_j‖² / (2 b_j²))."""
+
+import math
+
+import numpy as np
+
+from ppcrl.core.jit import jit
+
+
+@jit
+def basis(e: np.ndarray, centres: np.ndarray, widths: np.ndarray, out: np.ndarray) -> float:
+    """Fill out[j] = φ_j(e) for centres (L, d), widths (L,), e (d,); return s = ‖φ‖²."""
+    s = 0.0
+    for j in range(centres.shape[0]):
+        d2 = 0.0
+        for k in range(e.shape[0]):
+            dk = e[k] - centres[j, k]
+            d2 += dk * dk
+        p = math.exp(-d2 / (2.0 * widths[j] * widths[j]))
+        out[j] = p
+        s += p * p
+    return s
+
+
+def diagonal_centres(nodes: int, spacing: float, dim: int = 3) -> np.ndarray:
+    """Centres c_j = (j − (L+1)/2)·spacing·[1, …, 1], j = 1..L (L = 7 gives (j − 4)·1)."""
+    offs = (np.arange(1, nodes + 1) - (nodes + 1) / 2.0) * spacing
+    return np.repeat(offs[:, None], dim, axis=1).astype(np.float64)

@@ -1,0 +1,1 @@
+"""From validated scenarios to batched arrays, through the compiled kernel, to metrics."""

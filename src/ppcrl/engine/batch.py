@@ -1,0 +1,173 @@
+"""Pack resolved runs into the structure-of-arrays batch the kernel advances.
+
+All runs of a batch share dt, horizon and RBF size (`structure_key`); they may differ in
+every other number, follower count included. Agents of run r occupy columns
+[RIP[R_FIRST, r], RIP[R_FIRST, r] + RIP[R_COUNT, r]).
+"""
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ppcrl.core import layout as L
+from ppcrl.core.kernel import empty_scratch
+from ppcrl.engine.setup import Resolved
+from ppcrl.errors import ScenarioError
+
+
+@dataclass
+class Batch:
+    """Parameters and initial state of a batch (arrays are owned by the batch)."""
+
+    runs: list[Resolved]
+    dt: float
+    steps: int
+    params: tuple  # (P, IP, RP, RIP, SEG, centres, widths)
+    state: tuple  # (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, SCR)
+    acc: tuple  # (ACC, RACC)
+
+    @property
+    def n_agents(self) -> int:
+        return int(self.state[0].shape[1])
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.runs)
+
+
+def structure_key(r: Resolved) -> tuple:
+    sim = r.scenario.sim
+    return (sim.dt, r.steps, r.centres.tobytes(), r.widths.tobytes())
+
+
+def _agent_params(r: Resolved, run: int) -> tuple[np.ndarray, np.ndarray]:
+    sc = r.scenario
+    m = r.count
+    P = np.zeros((L.NP, m))
+    IP = np.zeros((L.NI, m), dtype=np.int64)
+    ctl, env, act, sen, link = sc.controller, sc.envelope, sc.actuators, sc.sensors, sc.link
+    eta = np.array(sc.autopilot.eta, dtype=float)
+    P[L.OFF:L.OFF + 3] = r.offsets.T
+    P[L.MU0:L.MU0 + 3] = r.mu0.T
+    P[L.MU_INF] = sc.funnel.mu_inf
+    P[L.RHO] = sc.funnel.rho
+    P[L.ETA:L.ETA + 3] = (eta[None, :] + r.delta_eta).T
+    P[L.ETA_NOM:L.ETA_NOM + 3] = eta[:, None]
+    P[L.GAIN_C], P[L.GAIN_A], P[L.GAIN_B] = ctl.c, ctl.a, ctl.b
+    P[L.K_C], P[L.K_A], P[L.K_V] = ctl.k_c, ctl.k_a, ctl.k_v
+    P[L.V_MIN], P[L.V_MAX] = env.speed_min, env.speed_max
+    P[L.PITCH_MAX] = math.radians(env.pitch_max_deg)
+    P[L.ALONG_MIN], P[L.ALONG_MAX] = env.along_min, env.along_max
+    P[L.CROSS], P[L.VERT] = env.cross, env.vertical
+    P[L.CMD_V_MIN], P[L.CMD_V_MAX] = act.speed_min, act.speed_max
+    P[L.CMD_PITCH_MAX] = math.radians(act.pitch_max_deg)
+    P[L.RATE_V] = act.speed_rate
+    P[L.RATE_PSI] = math.radians(act.course_rate_deg_s)
+    P[L.RATE_TH] = math.radians(act.pitch_rate_deg_s)
+    P[L.NOISE_SD] = sen.noise_sigma_m
+    P[L.BIAS:L.BIAS + 3] = np.array(sen.bias_m)[:, None]
+    P[L.DRIFT_SD], P[L.DRIFT_TAU] = sen.drift_sigma_m, sen.drift_tau_s
+    P[L.LOSS_P] = link.loss_probability
+    P[L.LOST_AT] = r.lost_at
+    P[L.DIST:L.DIST + 30] = r.dist.T
+    dt = sc.sim.dt
+    IP[L.RUN] = run
+    IP[L.KIND] = L.KINDS[r.kind]
+    IP[L.KEY] = r.keys
+    IP[L.MEAS_DELAY] = int(round(sen.delay_s / dt))
+    IP[L.LEAD_DELAY] = int(round(link.delay_s / dt))
+    IP[L.DIST_ON] = int(np.any(r.dist != 0.0))
+    meas = sen.noise_sigma_m > 0 or any(sen.bias_m) or sen.drift_sigma_m > 0 or sen.delay_s > 0
+    IP[L.MEAS_ON] = int(meas)
+    IP[L.EXTRAP] = int(link.extrapolate)
+    return P, IP
+
+
+def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, list[tuple[float, ...]]]:
+    sc = r.scenario
+    ld, wind = sc.leader, sc.wind
+    rp = np.zeros(L.NRP)
+    rp[L.LEAD0:L.LEAD0 + 6] = [*ld.position, ld.speed, math.radians(ld.course_deg),
+                               math.radians(ld.pitch_deg)]  # fmt: skip
+    rp[L.LEAD_KV], rp[L.LEAD_KTH] = ld.speed_rate, ld.pitch_rate
+    rp[L.WIND:L.WIND + 3] = wind.constant
+    rp[L.GUST_A:L.GUST_A + 3] = wind.gust_amplitude
+    rp[L.GUST_F] = wind.gust_frequency_hz
+    rp[L.TURB_SD:L.TURB_SD + 3] = wind.turbulence_sigma
+    rp[L.TURB_TAU] = wind.turbulence_tau_s if any(wind.turbulence_sigma) else 0.0
+    segs = [(0.0, ld.speed, 0.0, math.radians(ld.pitch_deg))]
+    for s in ld.segments:
+        segs.append((s.start, s.speed, math.radians(s.course_rate_deg_s), math.radians(s.pitch_deg)))
+    rip = np.array([r.run_key, len(segs), 0, r.count], dtype=np.int64)
+    return rp, rip, segs
+
+
+def build_batch(runs: Sequence[Resolved]) -> Batch:
+    """Arrays for the kernel from resolved runs that share `structure_key`."""
+    runs = list(runs)
+    if not runs:
+        raise ScenarioError("batch", "needs at least one run")
+    keys = {structure_key(r) for r in runs}
+    if len(keys) != 1:
+        raise ScenarioError("batch", "runs differ in dt, duration or RBF layout")
+    first = runs[0]
+    dt, steps = first.scenario.sim.dt, first.steps
+    nodes = first.centres.shape[0]
+    ps, ips, rps, rips, segs_all = [], [], [], [], []
+    col = 0
+    for j, r in enumerate(runs):
+        p, ip = _agent_params(r, j)
+        rp, rip, segs = _run_params(r)
+        rip[L.R_FIRST] = col
+        col += r.count
+        ps.append(p)
+        ips.append(ip)
+        rps.append(rp)
+        rips.append(rip)
+        segs_all.append(segs)
+    P = np.ascontiguousarray(np.concatenate(ps, axis=1))
+    IP = np.ascontiguousarray(np.concatenate(ips, axis=1))
+    RP = np.ascontiguousarray(np.stack(rps, axis=1))
+    RIP = np.ascontiguousarray(np.stack(rips, axis=1))
+    nseg = max(len(s) for s in segs_all)
+    SEG = np.zeros((nseg, 4, len(runs)))
+    for j, segs in enumerate(segs_all):
+        SEG[: len(segs), :, j] = np.array(segs)
+    n = col
+    init = np.concatenate([r.init for r in runs], axis=0)
+    S = np.ascontiguousarray(init.T)
+    CA = np.ascontiguousarray(
+        np.repeat(np.concatenate([r.actor0 for r in runs]).T[:, None, :], 3, axis=1))
+    CC = np.ascontiguousarray(
+        np.repeat(np.concatenate([r.critic0 for r in runs]).T[:, None, :], 3, axis=1))
+    PH = np.concatenate([np.full(r.count, r.scenario.controller.psi_hat0) for r in runs])
+    CMD = S[3:6].copy()
+    DRIFT = np.zeros((3, n))
+    PKT = np.zeros((7, n))
+    ALIVE = np.ones(n)
+    dm = int(IP[L.MEAS_DELAY].max()) + 1
+    MH = np.zeros((dm, 3, n)) if dm > 1 else np.zeros((1, 3, 1))
+    LS = np.ascontiguousarray(RP[L.LEAD0:L.LEAD0 + 6].copy())
+    GUST = np.zeros((3, len(runs)))
+    dl = int(IP[L.LEAD_DELAY].max()) + 1
+    LH = np.zeros((dl, 6, len(runs)))
+    RW = np.zeros((9, len(runs)))
+    SCR = empty_scratch(nodes, n)
+    ACC = np.zeros((L.NACC, n))
+    ACC[L.A_LAST_BAD] = -1.0
+    ACC[L.A_LOST_T] = math.inf
+    RACC = np.zeros((L.NRACC, len(runs)))
+    RACC[L.R_SEP_MIN] = math.inf
+    RACC[L.R_DIV_STEP] = -1.0
+    centres = np.ascontiguousarray(first.centres)
+    if any(r.kind == "literal" for r in runs):
+        centres6 = np.ascontiguousarray(np.hstack([centres, centres]))
+    else:
+        centres6 = centres
+    if any(r.kind == "literal" for r in runs) and not all(r.kind == "literal" for r in runs):
+        raise ScenarioError("controller.kind", "literal cannot share a batch with other kinds")
+    params = (P, IP, RP, RIP, SEG, centres6, np.ascontiguousarray(first.widths))
+    state = (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, SCR)
+    return Batch(runs=runs, dt=dt, steps=steps, params=params, state=state, acc=(ACC, RACC))

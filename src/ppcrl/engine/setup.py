@@ -1,0 +1,186 @@
+"""Resolve a validated Scenario into per-follower numbers (seeded draws included).
+
+Everything random about a run (drawn initial errors, Δη, disturbance phases, noise keys)
+comes from ``numpy.random.default_rng(sim.seed)`` here or from counter-based keys derived
+from it, so a seed fixes the run bit for bit.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ppcrl.core.rbf import diagonal_centres
+from ppcrl.errors import ScenarioError
+from ppcrl.scenario.schema import Pattern, Scenario
+
+AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """Numbers of one run. M followers, L RBF nodes; arrays are fresh, never shared."""
+
+    scenario: Scenario
+    kind: str  # controller variant
+    offsets: np.ndarray  # (M, 3) p_ir (m)
+    init: np.ndarray  # (M, 6) x, y, z, v, ψ, θ (m, m/s, rad)
+    mu0: np.ndarray  # (M, 3) funnel μ₀ (m)
+    critic0: np.ndarray  # (M, L) initial critic weights (replicated over 3 outputs)
+    actor0: np.ndarray  # (M, L)
+    delta_eta: np.ndarray  # (M, 3) 1/s
+    dist: np.ndarray  # (M, 30) disturbance rows (see core.layout.DIST)
+    centres: np.ndarray  # (L, 3)
+    widths: np.ndarray  # (L,)
+    lost_at: np.ndarray  # (M,) s, inf = never
+    keys: np.ndarray  # (M,) int64 random keys
+    run_key: int
+
+    @property
+    def count(self) -> int:
+        return int(self.offsets.shape[0])
+
+    @property
+    def steps(self) -> int:
+        sim = self.scenario.sim
+        return int(round(sim.duration / sim.dt))
+
+
+def _weights(value: float | list[float], nodes: int) -> np.ndarray:
+    return np.full(nodes, float(value)) if isinstance(value, float | int) else np.array(value)
+
+
+def pattern_offsets(pattern: Pattern, course_rad: float) -> np.ndarray:
+    """Offsets (count, 3) behind the leader's initial heading: line, vee or grid."""
+    n, s = pattern.count, pattern.spacing
+    idx = np.arange(n)
+    if pattern.kind == "line":
+        back, side = (idx + 1) * s, np.zeros(n)
+    elif pattern.kind == "vee":
+        rank = idx // 2 + 1
+        back, side = rank * s, np.where(idx % 2 == 0, 1.0, -1.0) * rank * s
+    else:
+        cols = math.ceil(math.sqrt(n))
+        back = (idx // cols + 1) * s
+        side = (idx % cols - (cols - 1) / 2.0) * s
+    c, si = math.cos(course_rad), math.sin(course_rad)
+    # body (forward, right) -> (north, east): forward = −back
+    north = -back * c - side * si
+    east = -back * si + side * c
+    return np.column_stack([north, east, np.zeros(n)])
+
+
+def _disturbance(sc: Scenario, m: int, rng: np.random.Generator) -> np.ndarray:
+    d = sc.disturbance
+    out = np.zeros((m, 30))
+    amp = np.array(d.amplitude)
+    if d.kind == "constant":
+        out[:, 0:3] = amp
+    elif d.kind == "sinusoidal":
+        a = np.zeros((m, 3, 3))
+        a[:, :, 0] = amp
+        f = np.full((m, 3, 3), d.frequency_hz)
+        ph = np.zeros((m, 3, 3))
+        ph[:, :, 0] = np.array([0.0, 0.5 * math.pi, 0.25 * math.pi])
+        out[:, 3:12], out[:, 12:21], out[:, 21:30] = (x.reshape(m, 9) for x in (a, f, ph))
+    elif d.kind == "random":
+        lo, hi = d.frequency_range_hz
+        a = np.broadcast_to(amp[None, :, None] / 3.0, (m, 3, 3))
+        f = rng.uniform(min(lo, hi), max(lo, hi), size=(m, 3, 3))
+        ph = rng.uniform(0.0, 2.0 * math.pi, size=(m, 3, 3))
+        out[:, 3:12], out[:, 12:21], out[:, 21:30] = (x.reshape(m, 9) for x in (a, f, ph))
+    return out
+
+
+def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
+    """Resolve followers, initial conditions, funnel sizes and draws; check the funnel.
+
+    Raises ScenarioError naming the UAV, axis, error and bound when an initial error does
+    not lie strictly inside its funnel (|ω_k(0)| < ζ_k(0)).
+    """
+    rng = np.random.default_rng(sc.sim.seed)
+    lead = sc.leader
+    lpos = np.array(lead.position, dtype=float)
+    course = math.radians(lead.course_deg)
+    nodes = sc.controller.rbf.nodes
+    fl = sc.followers
+    if fl.pattern is not None:
+        offsets = pattern_offsets(fl.pattern, course)
+        m = fl.pattern.count
+        crit = np.tile(_weights(fl.pattern.critic_w0, nodes), (m, 1))
+        act = np.tile(_weights(fl.pattern.actor_w0, nodes), (m, 1))
+        listed_pos: list = [None] * m
+        listed_err: list = [None] * m
+        speeds = np.full(m, lead.speed)
+        courses = np.full(m, course)
+        pitches = np.full(m, math.radians(lead.pitch_deg))
+        deta_listed: list = [None] * m
+    else:
+        uavs = fl.uavs or []
+        m = len(uavs)
+        offsets = np.array([u.offset for u in uavs], dtype=float)
+        crit = np.array([_weights(u.critic_w0, nodes) for u in uavs])
+        act = np.array([_weights(u.actor_w0, nodes) for u in uavs])
+        listed_pos = [u.position for u in uavs]
+        listed_err = [u.initial_error for u in uavs]
+        speeds = np.array([u.speed or lead.speed for u in uavs], dtype=float)
+        courses = np.array(
+            [math.radians(u.course_deg if u.course_deg is not None else lead.course_deg)
+             for u in uavs])  # fmt: skip
+        pitches = np.array(
+            [math.radians(u.pitch_deg if u.pitch_deg is not None else lead.pitch_deg)
+             for u in uavs])  # fmt: skip
+        deta_listed = [u.delta_eta for u in uavs]
+    mu0_cfg = sc.funnel.mu0
+    mu0 = np.tile(np.array([mu0_cfg] * 3 if isinstance(mu0_cfg, float | int) else mu0_cfg,
+                           dtype=float), (m, 1))  # fmt: skip
+    # initial errors: listed position / listed error / drawn / zero
+    frac = fl.initial_error_fraction
+    drawn = rng.uniform(-1.0, 1.0, size=(m, 3))
+    err0 = np.zeros((m, 3))
+    for i in range(m):
+        if listed_pos[i] is not None:
+            err0[i] = np.array(listed_pos[i]) - lpos - offsets[i]
+        elif listed_err[i] is not None:
+            err0[i] = listed_err[i]
+        elif frac is not None:
+            err0[i] = drawn[i] * frac * mu0[i]
+    if sc.funnel.size_from_initial:
+        mu0 = np.maximum(mu0, sc.funnel.initial_margin * np.abs(err0))
+    bad = np.argwhere(np.abs(err0) >= mu0)
+    if bad.size:
+        i, k = (int(v) for v in bad[0])
+        where = f"followers.uavs.{i}" if fl.uavs is not None else f"followers (UAV {i})"
+        raise ScenarioError(
+            where,
+            f"UAV {i + 1} starts outside its funnel on {AXES[k]}: initial error "
+            f"{err0[i, k]:.2f} m, bound |ω(0)| < ζ(0) = {mu0[i, k]:.2f} m "
+            f"({len(bad)} axis/UAV pairs in all); set funnel.size_from_initial = true "
+            "to size the funnel from the initial errors",
+        )
+    init = np.column_stack([lpos + offsets + err0, speeds, courses, pitches])
+    # Δη: listed, else drawn uniformly within ±range
+    rngs = np.array(sc.autopilot.delta_eta_range)
+    deta = rng.uniform(-1.0, 1.0, size=(m, 3)) * rngs
+    for i, d in enumerate(deta_listed):
+        if d is not None:
+            deta[i] = d
+    eta = np.array(sc.autopilot.eta)
+    if np.any(eta + deta <= 0):
+        raise ScenarioError("followers.delta_eta", "eta + delta_eta must stay > 0")
+    rbf = sc.controller.rbf
+    centres = (np.array(rbf.centres, dtype=float) if rbf.centres is not None
+               else diagonal_centres(nodes, rbf.spacing))  # fmt: skip
+    widths = (np.full(nodes, float(rbf.width)) if isinstance(rbf.width, float | int)
+              else np.array(rbf.width, dtype=float))  # fmt: skip
+    dist = _disturbance(sc, m, rng)
+    lost = np.full(m, math.inf)
+    for loss in sc.faults.loss:
+        lost[loss.uav] = min(lost[loss.uav], loss.time_s)
+    keys = rng.integers(0, 2**62, size=m, dtype=np.int64)
+    run_key = int(rng.integers(0, 2**62))
+    return Resolved(
+        scenario=sc, kind=kind or sc.controller.kind, offsets=offsets, init=init, mu0=mu0,
+        critic0=crit, actor0=act, delta_eta=deta, dist=dist, centres=centres, widths=widths,
+        lost_at=lost, keys=keys, run_key=run_key,
+    )  # fmt: skip

@@ -1,0 +1,66 @@
+"""Public entry points: simulate one scenario, or many runs batched through one kernel."""
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ppcrl.core import layout as L
+from ppcrl.engine.batch import build_batch, structure_key
+from ppcrl.engine.driver import run_batch
+from ppcrl.engine.setup import Resolved, resolve
+from ppcrl.metrics import run_metrics
+from ppcrl.result import Result
+from ppcrl.scenario.schema import Scenario
+
+
+def _results(raw, wall_share: float) -> list[Result]:  # type: ignore[no-untyped-def]
+    b = raw.batch
+    ACC, RACC = b.acc
+    RIP = b.params[3]
+    out = []
+    for j, r in enumerate(b.runs):
+        a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
+        metrics = run_metrics(ACC[:, a:a + m], RACC[:, j], b.dt, b.steps, wall_share, r.lost_at)
+        log = raw.log[:, :, a:a + m] if raw.log is not None else None
+        llog = raw.leader_log[:, :, j] if raw.leader_log is not None else None
+        out.append(Result(resolved=r, metrics=metrics, log=log, leader_log=llog,
+                          dt=b.dt, log_every=raw.log_every))
+    return out
+
+
+def simulate_runs(runs: Sequence[Resolved], log_every: int = 0, parallel: bool | None = None,
+                  progress=None) -> list[Result]:  # type: ignore[no-untyped-def]
+    """Simulate resolved runs, batching those that share a structure; results in input order.
+
+    wall_time_s of each result is its batch's wall time divided by the runs in it.
+    """
+    groups: dict[tuple, list[int]] = {}
+    for idx, r in enumerate(runs):
+        groups.setdefault((*structure_key(r), r.kind == "literal"), []).append(idx)
+    results: list[Result | None] = [None] * len(runs)
+    for idxs in groups.values():
+        batch = build_batch([runs[i] for i in idxs])
+        sep = min(runs[i].scenario.sim.separation_every for i in idxs)
+        raw = run_batch(batch, log_every=log_every, separation_every=sep, parallel=parallel,
+                        progress=progress)
+        for i, res in zip(idxs, _results(raw, raw.wall_time_s / len(idxs)), strict=True):
+            results[i] = res
+    return [r for r in results if r is not None]
+
+
+def simulate(scenario: Scenario, controller: str | None = None,
+             log_every: int | None = None) -> Result:
+    """Simulate one scenario (optionally with another controller variant) → Result.
+
+    log_every: override of ``sim.log_every`` (0 disables the time series).
+    """
+    r = resolve(scenario, controller)
+    every = scenario.sim.log_every if log_every is None else log_every
+    return simulate_runs([r], log_every=every)[0]
+
+
+def final_positions(result: Result) -> np.ndarray:
+    """(M, 3) positions at the last logged sample (convenience for tests)."""
+    if result.log is None:
+        raise ValueError("result has no time series (log_every = 0)")
+    return result.log[-1, 0:3, :].T

@@ -1,0 +1,139 @@
+"""Loading scenarios: built-in names or TOML files, dotted overrides, one-line errors."""
+
+import tomllib
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+from pydantic import ValidationError
+
+from ppcrl.errors import ScenarioError
+from ppcrl.scenario.schema import Scenario
+
+Overrides = Mapping[str, Any] | Sequence[str] | None
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    files = resources.files("ppcrl").joinpath("scenarios")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def _read_toml(text: str, where: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(where, f"not valid TOML ({err})") from None
+
+
+def raw_scenario(name_or_path: str | Path) -> dict[str, Any]:
+    """The scenario's TOML as a dict, from a built-in name or a file path."""
+    text = str(name_or_path)
+    if text in builtin_names():
+        res = resources.files("ppcrl").joinpath("scenarios", f"{text}.toml")
+        return _read_toml(res.read_text(encoding="utf-8"), text)
+    path = Path(text)
+    if not path.is_file():
+        known = ", ".join(builtin_names())
+        raise ScenarioError("scenario", f"'{text}' is neither a built-in ({known}) nor a file")
+    return _read_toml(path.read_text(encoding="utf-8"), str(path))
+
+
+def parse_value(text: str) -> Any:
+    """An override value: a TOML literal (number, bool, array, quoted string) or a bare word."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _as_pairs(overrides: Overrides) -> list[tuple[str, Any]]:
+    if overrides is None:
+        return []
+    if isinstance(overrides, Mapping):
+        return list(overrides.items())
+    pairs = []
+    for item in overrides:
+        if "=" not in item:
+            raise ScenarioError("--set", f"'{item}' must look like dotted.path=VALUE")
+        key, _, value = item.partition("=")
+        pairs.append((key.strip(), parse_value(value.strip())))
+    return pairs
+
+
+def apply_overrides(raw: dict[str, Any], overrides: Overrides) -> dict[str, Any]:
+    """Set each dotted path (list items by index, e.g. followers.uavs.0.offset) in a copy."""
+    out = tomllib.loads(tomli_w.dumps(raw))  # deep copy through TOML keeps types plain
+    for key, value in _as_pairs(overrides):
+        parts = key.split(".")
+        if not all(parts):
+            raise ScenarioError(key, "override path has an empty part")
+        node: Any = out
+        for depth, part in enumerate(parts[:-1]):
+            here = ".".join(parts[: depth + 1])
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ScenarioError(here, f"no list item {part} (length {len(node)})")
+                node = node[int(part)]
+            elif isinstance(node, dict):
+                node = node.setdefault(part, {})
+            else:
+                raise ScenarioError(here, "is not a table, cannot set a field inside it")
+        last = parts[-1]
+        if isinstance(node, list):
+            if not last.isdigit() or int(last) >= len(node):
+                raise ScenarioError(key, f"no list item {last} (length {len(node)})")
+            node[int(last)] = value
+        elif isinstance(node, dict):
+            node[last] = value
+        else:
+            raise ScenarioError(key, "parent is not a table")
+    return out
+
+
+def format_validation_error(err: ValidationError) -> ScenarioError:
+    """The first pydantic error as 'dotted.field: rule' (one line)."""
+    first = err.errors()[0]
+    loc = ".".join(str(p) for p in first["loc"]) or "scenario"
+    msg = first["msg"].removeprefix("Value error, ")
+    if first["type"] == "extra_forbidden":
+        msg = "unknown key (not part of the schema)"
+    elif first["type"] == "missing":
+        msg = "is required"
+    return ScenarioError(loc, msg)
+
+
+def validate(raw: Mapping[str, Any]) -> Scenario:
+    """Validate a raw dict into a Scenario, raising ScenarioError with one line."""
+    try:
+        return Scenario.model_validate(dict(raw))
+    except ValidationError as err:
+        raise format_validation_error(err) from None
+
+
+def load_scenario(name_or_path: str | Path, overrides: Overrides = None) -> Scenario:
+    """Load a built-in scenario by name or a TOML file, apply dotted overrides, validate.
+
+    Also checks that the initial errors lie inside the funnel (see
+    `ppcrl.engine.setup.resolve`), so an inconsistent scenario fails here.
+    """
+    from ppcrl.engine.setup import resolve  # local: setup imports this module's types
+
+    scenario = validate(apply_overrides(raw_scenario(name_or_path), overrides))
+    resolve(scenario)
+    return scenario
+
+
+def _drop_none(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _drop_none(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, list):
+        return [_drop_none(v) for v in obj]
+    return obj
+
+
+def scenario_toml(scenario: Scenario) -> str:
+    """The fully resolved scenario as TOML, every default written out."""
+    return tomli_w.dumps(_drop_none(scenario.model_dump(mode="python")))

@@ -1,0 +1,280 @@
+"""The scenario schema: every field, its unit, default and rule, declared once.
+
+Unknown keys are rejected everywhere (``extra="forbid"``). Angles in files are in degrees;
+the engine converts to radians. Position frame: x north, y east, z up (m).
+"""
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+NonNegVec3 = Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=3, max_length=3)]
+PosVec3 = Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=3, max_length=3)]
+Prob = Annotated[float, Field(ge=0, lt=1)]
+Inf = float("inf")
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=True)
+
+
+class Sim(Strict):
+    dt: float = Field(0.01, gt=0, le=0.1, description="integration and control step (s)")
+    duration: float = Field(60.0, gt=0, le=36000, description="horizon (s)")
+    seed: int = Field(0, ge=0, lt=2**63, description="seed of every random draw")
+    log_every: int = Field(1, ge=0, description="log every n-th step (0: no time series)")
+    separation_every: int = Field(1, ge=1, description="steps between separation checks")
+    steady_fraction: float = Field(0.2, gt=0, le=1, description="final share for steady_rmse")
+
+    @model_validator(mode="after")
+    def _steps(self) -> "Sim":
+        if self.duration / self.dt > 5e7:
+            raise ValueError("duration/dt must not exceed 5e7 steps")
+        return self
+
+
+class Segment(Strict):
+    start: float = Field(ge=0, description="segment start time (s)")
+    speed: float = Field(gt=0, description="target speed (m/s)")
+    course_rate_deg_s: float = Field(0.0, ge=-30, le=30, description="course rate (deg/s)")
+    pitch_deg: float = Field(0.0, ge=-30, le=30, description="target pitch (deg)")
+
+
+class Leader(Strict):
+    position: Vec3 = [30.0, 0.0, 500.0]
+    speed: float = Field(8.0, gt=0, description="initial speed (m/s)")
+    course_deg: float = 0.0
+    pitch_deg: float = Field(0.0, ge=-30, le=30)
+    speed_rate: float = Field(0.5, gt=0, description="speed-hold rate towards targets (1/s)")
+    pitch_rate: float = Field(1.0, gt=0, description="pitch-hold rate towards targets (1/s)")
+    segments: list[Segment] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Leader":
+        starts = [s.start for s in self.segments]
+        if starts != sorted(starts):
+            raise ValueError("segments must be ordered by start time")
+        return self
+
+
+class Autopilot(Strict):
+    eta: PosVec3 = [1.0, 10.0, 10.0]
+    delta_eta_range: NonNegVec3 = [0.0, 0.0, 0.0]
+
+    @model_validator(mode="after")
+    def _positive(self) -> "Autopilot":
+        for k, (e, d) in enumerate(zip(self.eta, self.delta_eta_range, strict=True)):
+            if d >= e:
+                raise ValueError(f"delta_eta_range[{k}] must be smaller than eta[{k}]")
+        return self
+
+
+class Funnel(Strict):
+    mu0: float | Vec3 = Field(4.0, description="initial bound μ₀ (m), scalar or per axis")
+    mu_inf: float = Field(0.2, gt=0, description="steady bound μ∞ (m)")
+    rho: float = Field(0.5, ge=0, description="decay rate ρ (1/s)")
+    size_from_initial: bool = Field(False, description="μ₀ per UAV/axis ≥ margin·|ω(0)|")
+    initial_margin: float = Field(1.25, gt=1)
+
+    @model_validator(mode="after")
+    def _order(self) -> "Funnel":
+        mu0 = [self.mu0] * 3 if isinstance(self.mu0, float | int) else self.mu0
+        if min(mu0) < self.mu_inf:
+            raise ValueError("mu0 must be at least mu_inf on every axis")
+        return self
+
+
+class Rbf(Strict):
+    nodes: int = Field(7, ge=1, le=64)
+    spacing: float = Field(1.0, gt=0, description="diagonal centres (j − (L+1)/2)·spacing")
+    centres: list[Vec3] | None = Field(None, description="explicit centres, one per node")
+    width: float | list[Annotated[float, Field(gt=0)]] = Field(2.0, description="b_j")
+
+    @model_validator(mode="after")
+    def _shapes(self) -> "Rbf":
+        if self.centres is not None and len(self.centres) != self.nodes:
+            raise ValueError(f"centres must list {self.nodes} points (one per node)")
+        if isinstance(self.width, list) and len(self.width) != self.nodes:
+            raise ValueError(f"width must be a number or {self.nodes} numbers")
+        if isinstance(self.width, float | int) and self.width <= 0:
+            raise ValueError("width must be > 0")
+        return self
+
+
+ControllerKind = Literal["ppc-rl", "no-rl", "no-ppc", "literal"]
+
+
+class Controller(Strict):
+    kind: ControllerKind = "ppc-rl"
+    c: float = Field(0.1, gt=0)
+    a: float = Field(2.0, gt=0)
+    b: float = Field(0.5, ge=0)
+    k_c: float = Field(0.8, gt=0)
+    k_a: float = Field(1.0, gt=0)
+    k_v: float = Field(5.0, gt=0, description="speed overdrive of v*")
+    psi_hat0: float = Field(0.0, ge=0)
+    allow_gain_violation: bool = Field(False, description="run gains that break (24)")
+    rbf: Rbf = Field(default_factory=Rbf)
+
+    @model_validator(mode="after")
+    def _gain_condition(self) -> "Controller":
+        ok = self.k_a > 0.5 and self.k_a > self.k_c > self.k_a / 2
+        if not ok and not self.allow_gain_violation:
+            raise ValueError(
+                f"gain condition (24) k_a > 1/2 and k_a > k_c > k_a/2 fails for "
+                f"k_c={self.k_c:g}, k_a={self.k_a:g}; set controller.allow_gain_violation "
+                "= true to run it anyway"
+            )
+        return self
+
+
+class Envelope(Strict):
+    speed_min: float = Field(3.0, gt=0, description="m/s")
+    speed_max: float = Field(60.0, gt=0, description="m/s")
+    pitch_max_deg: float = Field(20.0, gt=0, le=60)
+    along_min: float = Field(0.6, gt=0, le=1, description="× v_r, commanded along-track")
+    along_max: float = Field(1.5, ge=1, description="× v_r")
+    cross: float = Field(0.5, gt=0, description="cross-track correction limit (× v_r)")
+    vertical: float = Field(0.5, gt=0, description="vertical correction limit (× v_r)")
+
+    @model_validator(mode="after")
+    def _order(self) -> "Envelope":
+        if self.speed_min >= self.speed_max:
+            raise ValueError("speed_min must be below speed_max")
+        return self
+
+
+class Disturbance(Strict):
+    kind: Literal["none", "constant", "sinusoidal", "random"] = "none"
+    amplitude: NonNegVec3 = [0.0, 0.0, 0.0]
+    frequency_hz: float = Field(0.1, gt=0, description="sinusoidal frequency")
+    frequency_range_hz: Annotated[list[Annotated[float, Field(gt=0)]],
+                                  Field(min_length=2, max_length=2)] = [0.02, 0.5]
+
+
+class Wind(Strict):
+    constant: Vec3 = [0.0, 0.0, 0.0]
+    gust_amplitude: NonNegVec3 = [0.0, 0.0, 0.0]
+    gust_frequency_hz: float = Field(0.2, gt=0)
+    turbulence_sigma: NonNegVec3 = [0.0, 0.0, 0.0]
+    turbulence_tau_s: float = Field(2.0, gt=0, description="first-order (Dryden-style) filter")
+
+
+class Sensors(Strict):
+    noise_sigma_m: float = Field(0.0, ge=0)
+    bias_m: Vec3 = [0.0, 0.0, 0.0]
+    drift_sigma_m: float = Field(0.0, ge=0)
+    drift_tau_s: float = Field(60.0, gt=0)
+    delay_s: float = Field(0.0, ge=0, le=10)
+
+
+class Link(Strict):
+    delay_s: float = Field(0.0, ge=0, le=10, description="leader-state delay")
+    loss_probability: Prob = 0.0
+    extrapolate: bool = Field(False, description="dead-reckon a held packet")
+
+
+class Actuators(Strict):
+    speed_min: float = Field(0.0, ge=0)
+    speed_max: float = Field(Inf, gt=0)
+    pitch_max_deg: float = Field(90.0, gt=0, le=90)
+    speed_rate: float = Field(Inf, gt=0, description="|dv*/dt| limit (m/s²)")
+    course_rate_deg_s: float = Field(Inf, gt=0)
+    pitch_rate_deg_s: float = Field(Inf, gt=0)
+
+
+class Loss(Strict):
+    uav: int = Field(ge=0, description="follower index (0-based)")
+    time_s: float = Field(ge=0)
+
+
+class Faults(Strict):
+    loss: list[Loss] = Field(default_factory=list)
+
+
+class Follower(Strict):
+    offset: Vec3
+    position: Vec3 | None = Field(None, description="absolute initial position (m)")
+    initial_error: Vec3 | None = Field(None, description="ω(0) (m)")
+    speed: float | None = Field(None, gt=0, description="default: the leader's")
+    course_deg: float | None = None
+    pitch_deg: float | None = None
+    critic_w0: float | list[float] = 0.7
+    actor_w0: float | list[float] = 0.6
+    delta_eta: Vec3 | None = None
+
+    @model_validator(mode="after")
+    def _one_start(self) -> "Follower":
+        if self.position is not None and self.initial_error is not None:
+            raise ValueError("give position or initial_error, not both")
+        return self
+
+
+class Pattern(Strict):
+    kind: Literal["line", "vee", "grid"]
+    count: int = Field(ge=1, le=10_000_000)
+    spacing: float = Field(gt=0, description="m")
+    critic_w0: float | list[float] = 0.7
+    actor_w0: float | list[float] = 0.6
+
+
+class Followers(Strict):
+    uavs: list[Follower] | None = None
+    pattern: Pattern | None = None
+    initial_error_fraction: float | None = Field(
+        None, gt=0, lt=1, description="draw unlisted ω(0) uniformly inside this share of μ₀"
+    )
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> "Followers":
+        if (self.uavs is None) == (self.pattern is None):
+            raise ValueError("give exactly one of uavs (a list) or pattern")
+        if self.uavs is not None and not self.uavs:
+            raise ValueError("uavs must list at least one follower")
+        return self
+
+    def count(self) -> int:
+        return len(self.uavs) if self.uavs is not None else self.pattern.count  # type: ignore[union-attr]
+
+
+class Origin(Strict):
+    latitude_deg: float = Field(34.25, ge=-90, le=90)
+    longitude_deg: float = Field(108.95, ge=-180, le=180)
+    altitude_m: float = Field(0.0, description="altitude of z = 0")
+
+
+class Scenario(Strict):
+    name: str = "custom"
+    description: str = ""
+    sim: Sim = Field(default_factory=Sim)
+    leader: Leader = Field(default_factory=Leader)
+    autopilot: Autopilot = Field(default_factory=Autopilot)
+    funnel: Funnel = Field(default_factory=Funnel)
+    controller: Controller = Field(default_factory=Controller)
+    envelope: Envelope = Field(default_factory=Envelope)
+    disturbance: Disturbance = Field(default_factory=Disturbance)
+    wind: Wind = Field(default_factory=Wind)
+    sensors: Sensors = Field(default_factory=Sensors)
+    link: Link = Field(default_factory=Link)
+    actuators: Actuators = Field(default_factory=Actuators)
+    faults: Faults = Field(default_factory=Faults)
+    origin: Origin = Field(default_factory=Origin)
+    followers: Followers
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> "Scenario":
+        n = self.followers.count()
+        for loss in self.faults.loss:
+            if loss.uav >= n:
+                raise ValueError(f"faults.loss uav {loss.uav} does not exist ({n} followers)")
+        nodes = self.controller.rbf.nodes
+        items = self.followers.uavs or []
+        for idx, f in enumerate(items):
+            for name in ("critic_w0", "actor_w0"):
+                w = getattr(f, name)
+                if isinstance(w, list) and len(w) != nodes:
+                    raise ValueError(
+                        f"followers.uavs.{idx}.{name} must be a number or {nodes} numbers"
+                    )
+        return self
