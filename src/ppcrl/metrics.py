@@ -67,12 +67,16 @@ def run_metrics(acc: np.ndarray, racc: np.ndarray, dt: float, n: int, wall: floa
     out["diverged_time_s"] = div_step * dt if div_step >= 0 else None
     out["steps"] = n if div_step < 0 else div_step
     out["wall_time_s"] = wall
+    if div_step >= 0:
+        out["convergence_time_s"] = None
     out["lost_uavs"] = [int(i) for i in np.flatnonzero(np.isfinite(acc[L.A_LOST_T]))]
     per = []
     for i in range(acc.shape[1]):
         b = _block(acc[:, i:i + 1], dt, n)
         b.pop("candidates")
         b["uav"] = i + 1
+        if div_step >= 0:
+            b["convergence_time_s"] = None
         b["lost_time_s"] = float(acc[L.A_LOST_T, i]) if math.isfinite(acc[L.A_LOST_T, i]) else None
         per.append(b)
     out["per_uav"] = per

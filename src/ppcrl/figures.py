@@ -1,0 +1,112 @@
+"""Paper-style figures of one run (analogues of Figs 3–7), matplotlib without pyplot state."""
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from ppcrl.result import Result
+
+MAX_LINES = 12  # followers drawn individually; above this an evenly thinned subset
+
+
+def _uavs(m: int) -> np.ndarray:
+    return np.unique(np.linspace(0, m - 1, min(m, MAX_LINES)).round().astype(int))
+
+
+def _save(fig: Figure, path: Path) -> str:
+    FigureCanvasAgg(fig)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return str(path)
+
+
+def _grid(n: int, title: str, height: float = 2.4) -> tuple[Figure, list]:
+    fig = Figure(figsize=(8, height * n))
+    axes = [fig.add_subplot(n, 1, j + 1) for j in range(n)]
+    fig.suptitle(title)
+    return fig, axes
+
+
+def fig3_position_errors(res: "Result", path: Path) -> str:
+    """Fig. 3: ω on x, y, z for each UAV inside ±ζ (dashed)."""
+    t, keep = res.t, res.valid
+    fig, axes = _grid(3, f"Position errors and funnels ({res.resolved.kind})")
+    for ax, axis in zip(axes, "xyz", strict=True):
+        w, z = res.series(f"omega_{axis}"), res.series(f"zeta_{axis}")
+        for i in _uavs(w.shape[1]):
+            ax.plot(t[keep], w[keep, i], lw=1, label=f"UAV {i + 1}")
+        ax.plot(t[keep], z[keep].max(axis=1), "k--", lw=1, label="±ζ")
+        ax.plot(t[keep], -z[keep].max(axis=1), "k--", lw=1)
+        ax.set_ylabel(f"ω_{axis} (m)")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].legend(fontsize=7, ncol=6, loc="upper right")
+    return _save(fig, path)
+
+
+def fig4_attitude_errors(res: "Result", path: Path) -> str:
+    """Fig. 4: speed, course and pitch errors relative to the leader."""
+    t, keep = res.t, res.valid
+    att = res.attitude_errors()
+    fig, axes = _grid(3, "Speed, course and pitch errors relative to the leader")
+    rows = (("dv", "Δv (m/s)", 1.0), ("dpsi", "Δψ (deg)", 180 / np.pi),
+            ("dtheta", "Δθ (deg)", 180 / np.pi))  # fmt: skip
+    for ax, (key, label, scale) in zip(axes, rows, strict=True):
+        for i in _uavs(att[key].shape[1]):
+            ax.plot(t[keep], att[key][keep, i] * scale, lw=1, label=f"UAV {i + 1}")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].legend(fontsize=7, ncol=6, loc="upper right")
+    return _save(fig, path)
+
+
+def fig5_weights(res: "Result", path: Path) -> str:
+    """Fig. 5: actor and critic weights (per node, mean over the three outputs)."""
+    t, keep = res.t, res.valid
+    fig, axes = _grid(2, "Actor (a) and critic (b) weights", height=3.0)
+    for ax, pre, name in ((axes[0], "wa", "actor"), (axes[1], "wc", "critic")):
+        for i in _uavs(res.log.shape[2])[:4]:  # type: ignore[union-attr]
+            for j in range(res.nodes):
+                ax.plot(t[keep], res.series(f"{pre}_{j + 1}")[keep, i], lw=0.8,
+                        color=f"C{i % 10}", label=f"UAV {i + 1}" if j == 0 else None)
+        ax.set_ylabel(f"{name} weights χ̂")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=4)
+    axes[-1].set_xlabel("t (s)")
+    return _save(fig, path)
+
+
+def _per_uav(res: "Result", name: str, label: str, title: str, path: Path,
+             log: bool = False) -> str:
+    t, keep = res.t, res.valid
+    y = res.series(name)
+    idx = _uavs(y.shape[1])[:4]
+    fig, axes = _grid(len(idx), title, height=2.0)
+    for ax, i in zip(axes, idx, strict=True):
+        ax.plot(t[keep], y[keep, i], lw=1, color=f"C{i % 10}")
+        if log:
+            ax.set_yscale("symlog", linthresh=1e-3)
+        ax.set_ylabel(f"{label}{i + 1}")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    return _save(fig, path)
+
+
+def run_figures(res: "Result", out_dir: str | Path) -> list[str]:
+    """Write fig3_position_errors … fig7_adaptive PNGs into out_dir; return their paths."""
+    if res.log is None:
+        raise ValueError("figures need a time series (sim.log_every > 0)")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return [
+        fig3_position_errors(res, out / "fig3_position_errors.png"),
+        fig4_attitude_errors(res, out / "fig4_attitude_errors.png"),
+        fig5_weights(res, out / "fig5_weights.png"),
+        _per_uav(res, "cost_V", "V", "Cost V_i = eᵀe + UᵀU", out / "fig6_costs.png", log=True),
+        _per_uav(res, "psi_hat", "Ψ̂", "Adaptive laws Ψ̂_i", out / "fig7_adaptive.png"),
+    ]
