@@ -69,7 +69,7 @@ def test_gain_violation_override() -> None:
 
 
 def test_bad_override_syntax() -> None:
-    with pytest.raises(ScenarioError, match="--set: 'sim.dt' must look like dotted.path=VALUE"):
+    with pytest.raises(ScenarioError, match=r"--set: 'sim\.dt' must look like dotted\.path=VALUE"):
         load_scenario("paper", ["sim.dt"])
     assert parse_value("[1, 2]") == [1, 2] and parse_value("vee") == "vee"
     assert parse_value("true") is True and parse_value("0.5") == 0.5

@@ -60,7 +60,7 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
 
     keep = np.flatnonzero(res.valid)
     t_all = res.t
-    step = max(1, int(round(1.0 / (rate_hz * res.dt * res.log_every))))
+    step = max(1, round(1.0 / (rate_hz * res.dt * res.log_every)))
     idx = keep[::step]
     if idx[-1] != keep[-1]:
         idx = np.append(idx, keep[-1])

@@ -24,7 +24,7 @@ def _mix(z: np.uint64) -> np.uint64:
 
 
 @jit
-def uniform(key: np.int64, counter: np.int64, stream: np.int64) -> float:
+def uniform(key: int, counter: int, stream: int) -> float:
     """A uniform draw in (0, 1) determined by (key, counter, stream) alone."""
     z = _mix(np.uint64(key) * _GOLDEN + np.uint64(stream))
     z = _mix(z ^ (np.uint64(counter) * _GOLDEN))
@@ -32,7 +32,7 @@ def uniform(key: np.int64, counter: np.int64, stream: np.int64) -> float:
 
 
 @jit
-def normal(key: np.int64, counter: np.int64, stream: np.int64) -> float:
+def normal(key: int, counter: int, stream: int) -> float:
     """A standard normal draw (Box–Muller) determined by (key, counter, stream)."""
     u1 = uniform(key, counter, 2 * stream)
     u2 = uniform(key, counter, 2 * stream + 1)

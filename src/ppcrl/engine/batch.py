@@ -76,8 +76,8 @@ def _agent_params(r: Resolved, run: int) -> tuple[np.ndarray, np.ndarray]:
     IP[L.RUN] = run
     IP[L.KIND] = L.KINDS[r.kind]
     IP[L.KEY] = r.keys
-    IP[L.MEAS_DELAY] = int(round(sen.delay_s / dt))
-    IP[L.LEAD_DELAY] = int(round(link.delay_s / dt))
+    IP[L.MEAS_DELAY] = round(sen.delay_s / dt)
+    IP[L.LEAD_DELAY] = round(link.delay_s / dt)
     IP[L.DIST_ON] = int(np.any(r.dist != 0.0))
     meas = sen.noise_sigma_m > 0 or any(sen.bias_m) or sen.drift_sigma_m > 0 or sen.delay_s > 0
     IP[L.MEAS_ON] = int(meas)
@@ -85,7 +85,7 @@ def _agent_params(r: Resolved, run: int) -> tuple[np.ndarray, np.ndarray]:
     return P, IP
 
 
-def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, list[tuple[float, ...]]]:
+def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, list[tuple[float, float, float, float]]]:
     sc = r.scenario
     ld, wind = sc.leader, sc.wind
     rp = np.zeros(L.NRP)

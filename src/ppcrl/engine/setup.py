@@ -43,7 +43,7 @@ class Resolved:
     @property
     def steps(self) -> int:
         sim = self.scenario.sim
-        return int(round(sim.duration / sim.dt))
+        return round(sim.duration / sim.dt)
 
 
 def _weights(value: float | list[float], nodes: int) -> np.ndarray:
@@ -54,6 +54,8 @@ def pattern_offsets(pattern: Pattern, course_rad: float) -> np.ndarray:
     """Offsets (count, 3) behind the leader's initial heading: line, vee or grid."""
     n, s = pattern.count, pattern.spacing
     idx = np.arange(n)
+    back: np.ndarray
+    side: np.ndarray
     if pattern.kind == "line":
         back, side = (idx + 1) * s, np.zeros(n)
     elif pattern.kind == "vee":

@@ -89,7 +89,8 @@ def apply_overrides(raw: dict[str, Any], overrides: Overrides) -> dict[str, Any]
         elif isinstance(node, dict):
             node[last] = value
         else:
-            raise ScenarioError(".".join(parts[:-1]), "is not a table, cannot set a field inside it")
+            parent = ".".join(parts[:-1])
+            raise ScenarioError(parent, "is not a table, cannot set a field inside it")
     return out
 
 
