@@ -85,7 +85,10 @@ def _agent_params(r: Resolved, run: int) -> tuple[np.ndarray, np.ndarray]:
     return P, IP
 
 
-def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, list[tuple[float, float, float, float]]]:
+Segments = list[tuple[float, float, float, float]]
+
+
+def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, Segments]:
     sc = r.scenario
     ld, wind = sc.leader, sc.wind
     rp = np.zeros(L.NRP)
@@ -98,8 +101,8 @@ def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, list[tuple[float, 
     rp[L.TURB_SD:L.TURB_SD + 3] = wind.turbulence_sigma
     rp[L.TURB_TAU] = wind.turbulence_tau_s if any(wind.turbulence_sigma) else 0.0
     segs = [(0.0, ld.speed, 0.0, math.radians(ld.pitch_deg))]
-    for s in ld.segments:
-        segs.append((s.start, s.speed, math.radians(s.course_rate_deg_s), math.radians(s.pitch_deg)))
+    segs += [(s.start, s.speed, math.radians(s.course_rate_deg_s), math.radians(s.pitch_deg))
+             for s in ld.segments]
     rip = np.array([r.run_key, len(segs), 0, r.count], dtype=np.int64)
     return rp, rip, segs
 
