@@ -59,6 +59,17 @@ def test_acmi_of_the_run_reads_back_at_the_simulated_positions(tmp_path: Path) -
         assert abs(p[0] - row.x) < 0.05 and abs(p[1] - row.y) < 0.05 and abs(p[2] - row.z) < 0.05
 
 
+def test_acmi_frame_rate_up_to_every_step(tmp_path: Path) -> None:
+    from ppcrl.acmi import read_acmi
+
+    out = tmp_path / "run"
+    args = ["run", "paper", "--out", str(out), "--set", "sim.duration=1", "--no-figures"]
+    assert _run(*args, "--acmi-rate", "100").exit_code == 0
+    assert len(read_acmi(out / "flight.acmi").frame_times) == 101
+    assert _run(*args, "--acmi-rate", "5").exit_code == 0
+    assert len(read_acmi(out / "flight.acmi").frame_times) == 6
+
+
 def test_acmi_zip(tmp_path: Path) -> None:
     import zipfile
 
@@ -79,6 +90,7 @@ def test_acmi_zip(tmp_path: Path) -> None:
         (["paper", "--controller", "pid"], "error: --controller: must be one of ppc-rl"),
         (["paper", "--set", "sim.dt"], "error: --set: 'sim.dt' must look like"),
         (["missing.toml"], "error: scenario: 'missing.toml' is neither a built-in"),
+        (["paper", "--acmi-rate", "0"], "error: --acmi-rate: must be > 0"),
     ],
 )
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path: Path, args: list[str],

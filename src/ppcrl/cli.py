@@ -40,12 +40,16 @@ def run(
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
     no_acmi: Annotated[bool, typer.Option("--no-acmi", help="skip flight.acmi")] = False,
     acmi_zip: Annotated[bool, typer.Option("--acmi-zip", help="write flight.zip.acmi")] = False,
+    acmi_rate: Annotated[
+        float, typer.Option("--acmi-rate", help="ACMI frames per second (≤ 1/dt)")
+    ] = 20.0,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip figures")] = False,
 ) -> None:
     """Simulate a scenario and write metrics, time series, figures and a Tacview file."""
     from ppcrl.output import RunOptions, run_to_dir
 
-    opts = RunOptions(acmi=not no_acmi, acmi_zip=acmi_zip, figures=not no_figures)
+    opts = RunOptions(acmi=not no_acmi, acmi_zip=acmi_zip, acmi_rate_hz=acmi_rate,
+                      figures=not no_figures)
     try:
         metrics = run_to_dir(scenario, out, controller=controller, overrides=set_ or [],
                              options=opts, console=console)

@@ -106,7 +106,7 @@ def write_views(res: Result, out: Path) -> None:
     lead = np.column_stack([res.leader(c) for c in ("x", "y", "z")])
     pos = np.concatenate([lead[:, None, :], np.stack(
         [res.series(c) for c in ("x", "y", "z")], axis=-1)], axis=1)[keep]
-    names = ["leader", *(f"UAV {i + 1}" for i in range(pos.shape[1] - 1))]
+    names = ["virtual", *(f"UAV {i + 1}" for i in range(pos.shape[1] - 1))]
     plot_trajectories_png(out / "figures" / "trajectories_3d.png", t=res.t[keep], positions=pos,
                           names=names)
     write_trajectories_html(out / "trajectories_3d.html", t=res.t[keep], positions=pos, names=names)
