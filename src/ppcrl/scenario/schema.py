@@ -107,7 +107,7 @@ ControllerKind = Literal["ppc-rl", "no-rl", "no-ppc", "literal"]
 
 class Controller(Strict):
     kind: ControllerKind = "ppc-rl"
-    c: float = Field(0.1, gt=0)
+    c: float = Field(0.4, gt=0, description="feedback gain c of (15); see docs/design.md")
     a: float = Field(2.0, gt=0)
     b: float = Field(0.5, ge=0)
     k_c: float = Field(0.8, gt=0)
