@@ -70,3 +70,12 @@ def test_ablation_variants_run_and_differ(paper_result: ppcrl.Result) -> None:
     no_rl = ppcrl.simulate(sc, "no-rl", log_every=0).metrics
     assert no_ppc["max_funnel_ratio"] > 1  # the raw-error law with the same c leaves the funnel
     assert no_rl["mse"] != paper_result.metrics["mse"]
+
+
+def test_runs_with_different_steady_windows_are_not_batched_together() -> None:
+    a = ppcrl.load_scenario("paper", {"sim.duration": 5.0})
+    b = ppcrl.load_scenario("paper", {"sim.duration": 5.0, "sim.steady_fraction": 0.9})
+    alone = ppcrl.simulate(b, log_every=0).metrics
+    both = ppcrl.simulate_runs([resolve(a), resolve(b)])
+    assert _no_wall(both[1].metrics) == _no_wall(alone)
+    assert both[0].metrics["steady_rmse"] != alone["steady_rmse"]

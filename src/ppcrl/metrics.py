@@ -9,6 +9,8 @@ Definitions (ω is the *true* position error, m, per axis; samples are t_k = k·
 - control_energy: Σ_UAVs ∫ UᵀU dt (m²/s) with U = V* − V_r, the commanded velocity vector
   (from v*, ψ*, θ*) minus the leader velocity the controller used (rectangle rule).
 - convergence_time_s: the earliest time after which every |ω_k| ≤ μ∞ (null if never).
+- lost_uavs: 0-based follower indices lost (as in ``faults.loss.uav``); per_uav entries carry
+  the 1-based ``uav`` number used in tables and figures ("UAV 1").
 """
 
 import math

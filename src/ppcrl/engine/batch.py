@@ -38,8 +38,10 @@ class Batch:
 
 
 def structure_key(r: Resolved) -> tuple:
+    """Runs with equal keys can share a batch (one kernel call advances them together)."""
     sim = r.scenario.sim
-    return (sim.dt, r.steps, r.centres.tobytes(), r.widths.tobytes())
+    return (sim.dt, r.steps, sim.steady_fraction, sim.separation_every, r.centres.tobytes(),
+            r.widths.tobytes(), r.kind == "literal")
 
 
 def _agent_params(r: Resolved, run: int) -> tuple[np.ndarray, np.ndarray]:
@@ -114,7 +116,9 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
         raise ScenarioError("batch", "needs at least one run")
     keys = {structure_key(r) for r in runs}
     if len(keys) != 1:
-        raise ScenarioError("batch", "runs differ in dt, duration or RBF layout")
+        raise ScenarioError(
+            "batch", "runs differ in dt, duration, steady_fraction, separation_every, RBF "
+            "layout or literal/other controller kind")
     first = runs[0]
     dt, steps = first.scenario.sim.dt, first.steps
     nodes = first.centres.shape[0]
@@ -169,8 +173,6 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
         centres6 = np.ascontiguousarray(np.hstack([centres, centres]))
     else:
         centres6 = centres
-    if any(r.kind == "literal" for r in runs) and not all(r.kind == "literal" for r in runs):
-        raise ScenarioError("controller.kind", "literal cannot share a batch with other kinds")
     params = (P, IP, RP, RIP, SEG, centres6, np.ascontiguousarray(first.widths))
     state = (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, SCR)
     return Batch(runs=runs, dt=dt, steps=steps, params=params, state=state, acc=(ACC, RACC))

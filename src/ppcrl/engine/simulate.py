@@ -36,11 +36,11 @@ def simulate_runs(runs: Sequence[Resolved], log_every: int = 0, parallel: bool |
     """
     groups: dict[tuple, list[int]] = {}
     for idx, r in enumerate(runs):
-        groups.setdefault((*structure_key(r), r.kind == "literal"), []).append(idx)
+        groups.setdefault(structure_key(r), []).append(idx)
     results: list[Result | None] = [None] * len(runs)
     for idxs in groups.values():
         batch = build_batch([runs[i] for i in idxs])
-        sep = min(runs[i].scenario.sim.separation_every for i in idxs)
+        sep = runs[idxs[0]].scenario.sim.separation_every
         raw = run_batch(batch, log_every=log_every, separation_every=sep, parallel=parallel,
                         progress=progress)
         for i, res in zip(idxs, _results(raw, raw.wall_time_s / len(idxs)), strict=True):
