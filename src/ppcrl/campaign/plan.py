@@ -95,13 +95,16 @@ class Plan:
     def run_values(self, j: int) -> tuple[int, int, dict[str, Any]]:
         """(setting index, simulation seed, {field: value}) of run j (0 ≤ j < runs)."""
         s = self.settings[j % len(self.settings)]
-        seed = int(np.random.SeedSequence(self.spec.seed, spawn_key=(j, 0))
-                   .generate_state(1, np.uint64)[0] >> np.uint64(1))  # fmt: skip
+        seed = int(
+            np.random.SeedSequence(self.spec.seed, spawn_key=(j, 0)).generate_state(1, np.uint64)[0]
+            >> np.uint64(1)
+        )
         values = dict(s.values)
         for n, v in enumerate(self.spec.vary):
             if not v.is_grid:
                 rng = np.random.default_rng(
-                    np.random.SeedSequence(self.spec.seed, spawn_key=(j, 1 + n)))
+                    np.random.SeedSequence(self.spec.seed, spawn_key=(j, 1 + n))
+                )
                 values[v.field] = draw(v, rng)
         return s.index, seed, {v.field: values[v.field] for v in self.spec.vary}
 
@@ -131,14 +134,15 @@ def make_settings(spec: CampaignSpec) -> tuple[list[Setting], dict[str, Any]]:
     grid = spec.grid()
     if not grid:
         return [Setting(0, {}, "all")], {}
-    baseline = {v.field: (v.values or [None])[0] for v in grid}
+    baseline = {v.field: v.values[0] for v in grid if v.values}
     combos: list[dict[str, Any]] = []
     labels: list[str] = []
     if spec.design == "product":
         for vals in itertools.product(*(v.values or [] for v in grid)):
             combos.append({v.field: x for v, x in zip(grid, vals, strict=True)})
-            labels.append(", ".join(f"{v.name}={_label_value(x)}"
-                                    for v, x in zip(grid, vals, strict=True)))  # fmt: skip
+            labels.append(
+                ", ".join(f"{v.name}={_label_value(x)}" for v, x in zip(grid, vals, strict=True))
+            )
     else:
         combos.append(dict(baseline))
         labels.append("baseline")
@@ -147,7 +151,8 @@ def make_settings(spec: CampaignSpec) -> tuple[list[Setting], dict[str, Any]]:
                 combos.append({**baseline, v.field: x})
                 labels.append(f"{v.name}={_label_value(x)}")
     return [Setting(i, c, lab) for i, (c, lab) in enumerate(zip(combos, labels, strict=True))], (
-        baseline if spec.design == "one-at-a-time" else {})
+        baseline if spec.design == "one-at-a-time" else {}
+    )
 
 
 def _representative(v: Vary) -> Any:
@@ -156,7 +161,7 @@ def _representative(v: Vary) -> Any:
     if v.distribution == "normal":
         return v.mean
     if v.distribution == "choice":
-        return (v.choices or [None])[0]
+        return v.choices[0] if v.choices else None
     if v.distribution == "integers":
         return int(v.low)  # type: ignore[arg-type]
     return v.low
@@ -183,18 +188,20 @@ def prepare(spec: CampaignSpec, spec_dir: Path | None) -> Plan:
         base = apply_overrides(base, spec.set_)
         _check_scenario(base)
     except ScenarioError as err:
-        raise ScenarioError(f"set.{err.field}", err.rule) from None
+        where = "set" if err.field == "scenario" else f"set.{err.field}"
+        raise ScenarioError(where, err.rule) from None
     for n, v in enumerate(spec.vary):
         try:
             trial = apply_overrides(base, {v.field: _representative(v)})
         except ScenarioError as err:
-            raise ScenarioError(f"vary.{n}.field", f"'{v.field}': {err.rule}") from None
+            raise ScenarioError(f"vary.{n}.field", f"'{v.field}': {err}") from None
         try:
             validate(trial)
         except ScenarioError as err:
             if err.rule == UNKNOWN_KEY:  # other rules: a grid value is checked below,
+                where = "" if err.field == v.field else f" ({err.field} is unknown)"
                 raise ScenarioError(  # a random draw that breaks one marks that run failed
-                    f"vary.{n}.field", f"'{v.field}' is not a scenario field ({err.field})"
+                    f"vary.{n}.field", f"'{v.field}' is not a scenario field{where}"
                 ) from None
         if v.values is not None:
             for k, x in enumerate(v.values):
@@ -203,7 +210,11 @@ def prepare(spec: CampaignSpec, spec_dir: Path | None) -> Plan:
                 except ScenarioError as err:
                     raise ScenarioError(f"vary.{n}.values.{k}", str(err)) from None
     settings, baseline = make_settings(spec)
-    digest = hashlib.sha256(json.dumps(
-        {"format": FORMAT, "spec": spec.model_dump(mode="json", by_alias=True), "base": base},
-        sort_keys=True, default=str).encode()).hexdigest()  # fmt: skip
+    digest = hashlib.sha256(
+        json.dumps(
+            {"format": FORMAT, "spec": spec.model_dump(mode="json", by_alias=True), "base": base},
+            sort_keys=True,
+            default=str,
+        ).encode()
+    ).hexdigest()
     return Plan(spec=spec, base=base, settings=settings, digest=digest, baseline=baseline)

@@ -77,8 +77,9 @@ class Vary(Strict):
         parts = self.field.split(".")
         if not all(parts) or len(parts) < 2:
             raise ValueError(f"field '{self.field}' must be a dotted path like sim.duration")
-        given = {k for k in ("low", "high", "mean", "sigma", "choices")
-                 if getattr(self, k) is not None}  # fmt: skip
+        given = {
+            k for k in ("low", "high", "mean", "sigma", "choices") if getattr(self, k) is not None
+        }
         if (self.values is None) == (self.distribution is None):
             raise ValueError("give exactly one of values (a grid) or distribution (a draw)")
         if self.values is not None:
@@ -101,8 +102,8 @@ class Vary(Strict):
                 raise ValueError("loguniform needs low > 0")
             if dist == "integers" and (lo != int(lo) or hi != int(hi)):
                 raise ValueError("integers needs whole numbers low and high")
-        if dist == "normal" and not (math.isfinite(float(self.mean))  # type: ignore[arg-type]
-                                     and math.isfinite(float(self.sigma))):  # type: ignore[arg-type]
+        mean, sigma = self.mean or 0.0, self.sigma or 0.0
+        if dist == "normal" and not (math.isfinite(mean) and math.isfinite(sigma)):
             raise ValueError("mean and sigma must be finite")
         return self
 
@@ -125,8 +126,9 @@ class CampaignSpec(Strict):
     chunk_size: int = Field(32, ge=1, le=100_000, description="runs per chunk")
     design: Design = "product"
     unset: list[str] = Field(default_factory=list, description="dotted paths to delete")
-    set_: dict[str, Any] = Field(default_factory=dict, alias="set",
-                                 description="dotted path = value, applied to the base")
+    set_: dict[str, Any] = Field(
+        default_factory=dict, alias="set", description="dotted path = value, applied to the base"
+    )
     vary: list[Vary] = Field(default_factory=list)
 
     @model_validator(mode="after")
@@ -144,8 +146,9 @@ class CampaignSpec(Strict):
         if n > MAX_SETTINGS:
             raise ValueError(f"the grid has {n} settings, more than {MAX_SETTINGS}")
         if self.runs < n:
-            raise ValueError(f"runs ({self.runs}) must be at least the number of grid "
-                             f"settings ({n})")  # fmt: skip
+            raise ValueError(
+                f"runs ({self.runs}) must be at least the number of grid settings ({n})"
+            )
         return self
 
     def grid(self) -> list[Vary]:

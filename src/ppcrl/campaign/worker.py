@@ -6,7 +6,6 @@ batch call raises, its runs are retried one by one so only the culprit fails.
 """
 
 import json
-import math
 from typing import Any
 
 import pyarrow as pa
@@ -15,15 +14,35 @@ from ppcrl.campaign.plan import Plan
 from ppcrl.scenario.load import validate
 
 #: top-level scalar metrics stored as columns (wall_time_s is left out: not reproducible)
-FLOAT_METRICS = ("mse", "rmse", "mae", "steady_mse", "steady_rmse", "steady_mae",
-                 "max_funnel_ratio", "max_funnel_ratio_measured", "control_energy",
-                 "cost_integral", "convergence_time_s", "min_separation_m",
-                 "diverged_time_s")  # fmt: skip
+FLOAT_METRICS = (
+    "mse",
+    "rmse",
+    "mae",
+    "steady_mse",
+    "steady_rmse",
+    "steady_mae",
+    "max_funnel_ratio",
+    "max_funnel_ratio_measured",
+    "control_energy",
+    "cost_integral",
+    "convergence_time_s",
+    "min_separation_m",
+    "diverged_time_s",
+)
 INT_METRICS = ("funnel_violations", "steps")
 BOOL_METRICS = ("diverged",)
 CANDIDATE_PARTS = ("whole", "steady")
-CANDIDATE_KEYS = ("mse", "rmse", "mae", "mse_e", "rmse_e", "mae_e", "mse_norm", "rmse_norm",
-                  "mae_norm")  # fmt: skip
+CANDIDATE_KEYS = (
+    "mse",
+    "rmse",
+    "mae",
+    "mse_e",
+    "rmse_e",
+    "mae_e",
+    "mse_norm",
+    "rmse_norm",
+    "mae_norm",
+)
 SKIPPED_METRICS = ("wall_time_s",)
 FIXED = ("run", "controller", "setting", "seed", "status", "error")
 
@@ -44,9 +63,11 @@ def _value_type(values: list[Any]) -> pa.DataType:
         return pa.float64()
     if vals and all(isinstance(v, str) for v in vals):
         return pa.string()
-    if vals and all(isinstance(v, list) and all(isinstance(x, int | float)
-                                                and not isinstance(x, bool) for x in v)
-                    for v in vals):  # fmt: skip
+    if vals and all(
+        isinstance(v, list)
+        and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+        for v in vals
+    ):
         return pa.list_(pa.float64())
     return pa.string()  # anything else: its JSON text
 
@@ -68,17 +89,23 @@ def value_types(plan: Plan) -> dict[str, pa.DataType]:
 def schema(plan: Plan) -> pa.Schema:
     """The Parquet schema of a chunk: identical for every chunk of a campaign."""
     fields = [
-        pa.field("run", pa.int64()), pa.field("controller", pa.string()),
-        pa.field("setting", pa.int64()), pa.field("seed", pa.int64()),
-        pa.field("status", pa.string()), pa.field("error", pa.string()),
-    ]  # fmt: skip
+        pa.field("run", pa.int64()),
+        pa.field("controller", pa.string()),
+        pa.field("setting", pa.int64()),
+        pa.field("seed", pa.int64()),
+        pa.field("status", pa.string()),
+        pa.field("error", pa.string()),
+    ]
     fields += [pa.field(name, t) for name, t in value_types(plan).items()]
     fields += [pa.field(m, pa.float64()) for m in FLOAT_METRICS]
     fields += [pa.field(m, pa.int64()) for m in INT_METRICS]
     fields += [pa.field(m, pa.bool_()) for m in BOOL_METRICS]
     fields += [pa.field("lost_uavs", pa.list_(pa.int64()))]
-    fields += [pa.field(f"candidates.{p}.{k}", pa.float64())
-               for p in CANDIDATE_PARTS for k in CANDIDATE_KEYS]  # fmt: skip
+    fields += [
+        pa.field(f"candidates.{p}.{k}", pa.float64())
+        for p in CANDIDATE_PARTS
+        for k in CANDIDATE_KEYS
+    ]
     fields += [pa.field("per_uav", pa.string())]
     return pa.schema(fields)
 
@@ -170,7 +197,4 @@ def rows_table(plan: Plan, rows: list[dict[str, Any]]) -> pa.Table:
     """A chunk's rows as an Arrow table with the campaign schema (missing values null)."""
     sch = schema(plan)
     cols = {name: [row.get(name) for row in rows] for name in sch.names}
-    for name in FLOAT_METRICS:  # NaN stays NaN; only absent metrics are null
-        cols[name] = [None if v is None else (v if not math.isnan(v) else math.nan)
-                      for v in cols[name]]  # fmt: skip
     return pa.table(cols, schema=sch)

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+CITATION = ("Qiang, Han, Sun, \"Learning-Based Optimal Control for Multiple Fixed-Wing UAVs "
+            "with Prescribed Performance\", Machines 2026, 14, 583")
 #: Table 3 of the paper: MSE, RMSE, MAE per configuration.
 PAPER_TABLE3: dict[str, dict[str, float]] = {
     "ppc-rl": {"mse": 0.000999, "rmse": 0.031613, "mae": 0.009885},
@@ -105,14 +107,17 @@ def turning_points(y: np.ndarray, band: float) -> int:
     return count
 
 
-def overshoot(y: np.ndarray) -> float:
-    """Largest excursion past zero against the sign of y[0], relative to |y[0]| (0 if none)."""
+def overshoot(y: np.ndarray, relative: bool = True) -> float:
+    """Largest excursion past zero against the sign of y[0] (0 if none).
+
+    relative: divide by |y[0]|; otherwise in the units of y.
+    """
     y = np.asarray(y, dtype=float)
     y = y[np.isfinite(y)]
     if len(y) == 0 or y[0] == 0.0:
         return 0.0
-    past = -np.sign(y[0]) * y
-    return float(max(0.0, past.max()) / abs(y[0]))
+    past = float(max(0.0, (-np.sign(y[0]) * y).max()))
+    return past / abs(float(y[0])) if relative else past
 
 
 def stats(values: Iterable[Any]) -> dict[str, Any]:

@@ -62,14 +62,14 @@ class StudyPlan:
     seeds: tuple[int, ...]
     tune_seeds: tuple[int, ...]
     c_grid: tuple[float, ...]
-    seed_log_every: int = 10
+    seed_log_every: int = 5
     gain_log_every: int = 5
     initial_fraction: float = 0.9
     disturbed: dict[str, Any] = field(default_factory=lambda: dict(DISTURBED))
 
     @classmethod
     def full(cls) -> "StudyPlan":
-        return cls(quick=False, duration=60.0, seeds=tuple(range(1, 31)),
+        return cls(quick=False, duration=60.0, seeds=tuple(range(1, 41)),
                    tune_seeds=tuple(range(1001, 1009)),
                    c_grid=(0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2))  # fmt: skip
 
@@ -149,20 +149,29 @@ def error_oscillation(res: Result) -> dict[str, float]:
     """Reversal counts and overshoot of the position errors and the pitch error.
 
     err_reversals: mean over UAVs and axes of the slope reversals of ω_k (band ERROR_BAND_M);
-    err_overshoot: mean over UAVs and axes of the excursion past zero, relative to |ω_k(0)|;
-    pitch_reversals: mean over UAVs of the reversals of Δθ (band PITCH_BAND_RAD).
+    err_overshoot: mean over UAVs and axes of the excursion past zero against the sign of
+    ω_k(0) (m); pitch_reversals: mean over UAVs of the reversals of Δθ (band
+    PITCH_BAND_RAD); initial_rms: RMS of ω(0) over UAVs and axes (m); t_worst_ratio: the
+    logged sample time of the largest |ω_k|/ζ_k (s).
     """
     ok = res.valid
-    rev, ovs = [], []
+    q = np.stack([np.abs(res.series(f"omega_{a}")[ok]) / res.series(f"zeta_{a}")[ok]
+                  for a in "xyz"])  # fmt: skip
+    t_worst = float(res.t[ok][np.unravel_index(np.nanargmax(q), q.shape)[1]])
+    rev: list[int] = []
+    ovs: list[float] = []
+    w0: list[float] = []
     for ax in "xyz":
         w = res.series(f"omega_{ax}")[ok]
+        w0.extend(float(x) for x in w[0])
         for i in range(w.shape[1]):
             rev.append(ms.turning_points(w[:, i], ERROR_BAND_M))
-            ovs.append(ms.overshoot(w[:, i]))
+            ovs.append(ms.overshoot(w[:, i], relative=False))
     dth = res.attitude_errors()["dtheta"][ok]
     prev = [ms.turning_points(dth[:, i], PITCH_BAND_RAD) for i in range(dth.shape[1])]
     return {"err_reversals": float(np.mean(rev)), "err_overshoot": float(np.mean(ovs)),
-            "pitch_reversals": float(np.mean(prev))}  # fmt: skip
+            "pitch_reversals": float(np.mean(prev)),
+            "initial_rms": float(np.sqrt(np.mean(np.square(w0)))), "t_worst_ratio": t_worst}
 
 
 def actor_learning(res: Result) -> dict[str, Any]:
@@ -181,7 +190,7 @@ def actor_learning(res: Result) -> dict[str, Any]:
         conv.append(ms.convergence_time(t, y[:, i], ACTOR_CONV_SHARE))
         peak = float(np.nanmax(y[:, i])) if len(y) else 0.0
         rev.append(ms.turning_points(y[:, i], ACTOR_BAND_SHARE * peak))
-    ovs = []
+    ovs: list[float] = []
     for j in range(res.nodes):
         w = res.series(f"wa_{j + 1}")[ok]
         ovs.extend(ms.overshoot(w[:, i]) for i in range(w.shape[1]))
@@ -309,25 +318,24 @@ def _ordering(per: dict[str, list[dict[str, Any]]], nopp: str) -> dict[str, Any]
 def _seed_block(plan: StudyPlan, c_tuned: float, extra: dict[str, Any], curves: bool,
                 progress: Progress) -> tuple[dict[str, Any], dict[str, list[dict[str, Any]]],
                                              dict[str, dict[str, np.ndarray]]]:  # fmt: skip
-    items = []
-    for name in CONFIGS:
-        for s in plan.seeds:
-            ov = {"sim.duration": plan.duration, **seeded_overrides(plan, s), **extra,
-                  **config_overrides(name, c_tuned)}  # fmt: skip
-            items.append((name, ov))
-    res = simulate_runs(_resolve_all(items), log_every=plan.seed_log_every)
     per: dict[str, list[dict[str, Any]]] = {n: [] for n in CONFIGS}
     rms: dict[str, list[np.ndarray]] = {n: [] for n in CONFIGS}
     t = np.zeros(0)
-    for (name, ov), r in zip(items, res, strict=True):
-        row = summary(r)
-        row.update(error_oscillation(r))
-        row["seed"] = int(ov["sim.seed"])
-        per[name].append(row)
-        if curves:
-            t, y = rms_curve(r)
-            rms[name].append(y)
-    progress(f"seeds: {len(items)} runs")
+    for name in CONFIGS:  # one batch per configuration keeps the logs small
+        items = [{"sim.duration": plan.duration, **seeded_overrides(plan, s), **extra,
+                  **config_overrides(name, c_tuned)} for s in plan.seeds]  # fmt: skip
+        runs = [resolve(load_scenario("paper", overrides=ov)) for ov in items]
+        for ov, r in zip(items, simulate_runs(runs, log_every=plan.seed_log_every),
+                         strict=True):  # fmt: skip
+            row = summary(r)
+            row.update(error_oscillation(r))
+            row["seed"] = int(ov["sim.seed"])
+            per[name].append(row)
+            if curves:
+                t, y = rms_curve(r)
+                rms[name].append(y)
+    progress(f"seeds ({'disturbed' if extra else 'clean'}): "
+             f"{len(CONFIGS) * len(plan.seeds)} runs")
     stat_keys = ("mse", "rmse", "mae", "steady_mse", "steady_rmse", "steady_mae",
                  "max_funnel_ratio", "funnel_violations", "control_energy", "cost_J",
                  "convergence_time_s", "min_separation_m", "err_reversals", "err_overshoot",
@@ -340,9 +348,13 @@ def _seed_block(plan: StudyPlan, c_tuned: float, extra: dict[str, Any], curves: 
                   for m in ("mse", "rmse", "mae")}
             for key, _, _, _ in ms.CANDIDATES}  # fmt: skip
         st[name]["runs_with_violations"] = sum(r["funnel_violations"] > 0 for r in rows)
+        st[name]["violation_time_s"] = ms.stats(r["t_worst_ratio"] for r in rows
+                                                if r["funnel_violations"] > 0)
         st[name]["runs_not_converged"] = sum(r["convergence_time_s"] is None for r in rows)
         st[name]["diverged_runs"] = sum(r["diverged"] for r in rows)
-    block = {"stats": st,
+    means = {n: {key: {m: st[n]["candidates"][key][m]["mean"] for m in ("mse", "rmse", "mae")}
+                 for key, _, _, _ in ms.CANDIDATES} for n in st}  # fmt: skip
+    block = {"stats": st, "match": ms.match_candidates(means),
              "ordering": {"no-ppc": _ordering(per, "no-ppc"),
                           "no-ppc-tuned": _ordering(per, "no-ppc-tuned")}}  # fmt: skip
     cv: dict[str, dict[str, np.ndarray]] = {}
@@ -356,25 +368,23 @@ def _seed_block(plan: StudyPlan, c_tuned: float, extra: dict[str, Any], curves: 
 
 
 def _gains(plan: StudyPlan, progress: Progress) -> tuple[dict[str, Any], dict[str, Result]]:
-    nominal_items, seed_items = [], []
-    for case in ms.PAPER_TABLE2:
-        g = gain_overrides(case["k_c"], case["k_a"])
-        nominal_items.append((case["case"], {"sim.duration": plan.duration, **g}))
-        for s in plan.seeds:
-            seed_items.append((case["case"], {"sim.duration": plan.duration,
-                                              **seeded_overrides(plan, s), **g}))
+    nominal_items = [(c["case"], {"sim.duration": plan.duration,
+                                  **gain_overrides(c["k_c"], c["k_a"])})
+                     for c in ms.PAPER_TABLE2]  # fmt: skip
     nom = simulate_runs(_resolve_all(nominal_items), log_every=1)
-    seeds = simulate_runs(_resolve_all(seed_items), log_every=plan.gain_log_every)
-    progress(f"gains: {len(nominal_items) + len(seed_items)} runs")
     cases = []
     kept: dict[str, Result] = {}
     for case, r in zip(ms.PAPER_TABLE2, nom, strict=True):
         name = case["case"]
         kept[name] = r
         learn = actor_learning(r)
-        rows = [actor_learning(x) for (n, _), x in zip(seed_items, seeds, strict=True)
-                if n == name]  # fmt: skip
-        sums = [summary(x) for (n, _), x in zip(seed_items, seeds, strict=True) if n == name]
+        g = gain_overrides(case["k_c"], case["k_a"])
+        items = [(name, {"sim.duration": plan.duration, **seeded_overrides(plan, s), **g})
+                 for s in plan.seeds]  # fmt: skip
+        rows, sums = [], []
+        for x in simulate_runs(_resolve_all(items), log_every=plan.gain_log_every):
+            rows.append(actor_learning(x))
+            sums.append(summary(x))
         cases.append({
             "case": name, "k_c": case["k_c"], "k_a": case["k_a"],
             "meets_condition_24": ms.gain_condition(case["k_c"], case["k_a"]),
@@ -388,10 +398,12 @@ def _gains(plan: StudyPlan, progress: Progress) -> tuple[dict[str, Any], dict[st
                 "weight_overshoot": ms.stats(x["weight_overshoot"] for x in rows),
                 "not_converged": sum(x["convergence_time_s"] is None for x in rows),
                 "runs_with_violations": sum(x["funnel_violations"] > 0 for x in sums),
+                "error_not_converged": sum(x["convergence_time_s"] is None for x in sums),
                 "diverged_runs": sum(x["diverged"] for x in sums),
                 "rmse": ms.stats(x["rmse"] for x in sums),
             },
         })  # fmt: skip
+    progress(f"gains: {len(ms.PAPER_TABLE2) * (1 + len(plan.seeds))} runs")
     for c in cases:
         c["oscillation_level"] = oscillation_level(c["nominal"]["reversals"],
                                                    c["nominal"]["weight_overshoot"])
@@ -402,16 +414,17 @@ def _gains(plan: StudyPlan, progress: Progress) -> tuple[dict[str, Any], dict[st
                      f"{ACTOR_BAND_SHARE:.0%} of its peak, mean over UAVs",
         "weight_overshoot": "excursion of the actor weights past zero against their initial "
                             "sign, relative to their initial value, mean over UAVs and nodes",
-        "oscillation_level": "low: ≤ 1 reversal and overshoot < 5%; medium: ≤ 4 reversals "
-                             "and overshoot < 30%; high: otherwise",
+        "oscillation_level": "low: ≤ 2 reversals (the output's rise-then-decay and one "
+                             "settle) and weight overshoot < 10%; medium: ≤ 6 reversals and "
+                             "overshoot < 30%; high: otherwise",
     }}, kept  # fmt: skip
 
 
 def oscillation_level(reversals: float, overshoot: float) -> str:
     """low / medium / high from the actor-output reversals and the weight overshoot."""
-    if reversals <= 1.0 and overshoot < 0.05:
+    if reversals <= 2.0 and overshoot < 0.10:
         return "low"
-    if reversals <= 4.0 and overshoot < 0.30:
+    if reversals <= 6.0 and overshoot < 0.30:
         return "medium"
     return "high"
 
@@ -440,11 +453,16 @@ def run_study(plan: StudyPlan, progress: Progress | None = None) -> StudyData:
     for name, case in zip([c["case"] for c in gains["cases"]], ms.PAPER_TABLE2, strict=True):
         scen[f"gain-{name}"] = load_scenario("paper", overrides={
             "sim.duration": plan.duration, **gain_overrides(case["k_c"], case["k_a"])})
+    fun = scen["ppc-rl"].funnel
+    n_runs = (2 * len(plan.c_grid) * len(plan.tune_seeds) + len(CONFIGS)
+              + 2 * len(CONFIGS) * len(plan.seeds) + len(ms.PAPER_TABLE2) * (1 + len(plan.seeds)))
     results: dict[str, Any] = {
-        "plan": plan.describe(),
+        "plan": {**plan.describe(), "mu0": fun.mu0, "mu_inf": fun.mu_inf, "rho": fun.rho,
+                 "runs": n_runs},
         "configs": {n: {"label": LABELS[n], "kind": CONFIGS[n],
                         "c": float(scen[n].controller.c)} for n in CONFIGS},
-        "paper": {"table3": ms.PAPER_TABLE3, "table2": ms.PAPER_TABLE2},
+        "paper": {"citation": ms.CITATION, "table3": ms.PAPER_TABLE3,
+                  "table2": ms.PAPER_TABLE2},
         "tuning": tuning,
         "nominal": {"runs": nom_rows, "match": match,
                     "learning": learning_and_costs(nominal["ppc-rl"])},
@@ -453,8 +471,8 @@ def run_study(plan: StudyPlan, progress: Progress | None = None) -> StudyData:
         "definitions": {
             "err_reversals": f"slope reversals of each ω_k by ≥ {ERROR_BAND_M} m, mean over "
                              "UAVs and axes",
-            "err_overshoot": "excursion of ω_k past zero against its initial sign, relative "
-                             "to |ω_k(0)|, mean over UAVs and axes",
+            "err_overshoot": "excursion of ω_k past zero against its initial sign (m), mean "
+                             "over UAVs and axes",
             "pitch_reversals": f"slope reversals of Δθ by ≥ {PITCH_BAND_RAD} rad, mean over "
                                "UAVs",
             "cost_J": "Σ_UAVs ∫ (ωᵀω + UᵀU) dt with raw ω (m) and U the commanded velocity "
