@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import io
 import os
-import secrets
 from collections.abc import Sequence
 from pathlib import Path
 from typing import cast
@@ -22,6 +21,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D
 from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+from ppcrl.atomic import write_bytes
 
 MAX_LEGEND_UAVS = 12
 """Above this many drawn UAVs the legend lists no individual followers."""
@@ -92,7 +93,7 @@ def plot_trajectories_png(
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     out = Path(path)
-    _atomic_write_bytes(out, buf.getvalue())
+    write_bytes(out, buf.getvalue())
     return out
 
 
@@ -220,7 +221,7 @@ def write_trajectories_html(
     if '<script src="http' in html or "<script src='http" in html:
         raise RuntimeError("plotly output references an external script; expected it inline")
     out = Path(path)
-    _atomic_write_bytes(out, html.encode("utf-8"))
+    write_bytes(out, html.encode("utf-8"))
     return out
 
 
@@ -305,14 +306,3 @@ def _title(n_followers: int, n_shown: int) -> str:
     return title
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write to a temporary file next to ``path``, then ``os.replace`` it into place."""
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise

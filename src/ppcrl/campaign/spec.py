@@ -37,6 +37,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ppcrl.errors import ScenarioError
+from ppcrl.scenario.load import format_validation_error
 
 Distribution = Literal["uniform", "loguniform", "normal", "integers", "choice"]
 Design = Literal["product", "one-at-a-time"]
@@ -214,11 +215,4 @@ def parse_spec(text: str, where: str = "campaign") -> CampaignSpec:
 
 def format_error(err: ValidationError) -> ScenarioError:
     """The first pydantic error as 'dotted.field: rule' (one line); 'campaign' at the top."""
-    first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"]) or "campaign"
-    msg = first["msg"].removeprefix("Value error, ")
-    if first["type"] == "extra_forbidden":
-        msg = "unknown key (not part of the campaign spec)"
-    elif first["type"] == "missing":
-        msg = "is required"
-    return ScenarioError(loc, msg)
+    return format_validation_error(err, top="campaign", schema="the campaign spec")

@@ -6,13 +6,13 @@ not at all, whenever the process dies.
 """
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ppcrl import atomic
 from ppcrl.errors import ScenarioError
 
 MANIFEST = "manifest.json"
@@ -24,32 +24,16 @@ def chunk_path(out: Path, chunk: int) -> Path:
     return out / CHUNKS / f"chunk-{chunk:06d}.parquet"
 
 
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
-
-
-def _fsync_replace(tmp: Path, path: Path) -> None:
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
 def write_bytes_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _tmp(path)
-    tmp.write_bytes(data)
-    _fsync_replace(tmp, path)
+    atomic.write_bytes(path, data)
 
 
 def write_text_atomic(path: Path, text: str) -> None:
-    write_bytes_atomic(path, text.encode("utf-8"))
+    atomic.write_text(path, text)
 
 
 def write_table_atomic(path: Path, table: pa.Table) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _tmp(path)
-    pq.write_table(table, tmp)
-    _fsync_replace(tmp, path)
+    atomic.write_with(path, lambda tmp: pq.write_table(table, tmp))
 
 
 def clean_temporaries(out: Path) -> None:

@@ -94,13 +94,14 @@ def apply_overrides(raw: dict[str, Any], overrides: Overrides) -> dict[str, Any]
     return out
 
 
-def format_validation_error(err: ValidationError) -> ScenarioError:
-    """The first pydantic error as 'dotted.field: rule' (one line)."""
+def format_validation_error(err: ValidationError, top: str = "scenario",
+                            schema: str = "the schema") -> ScenarioError:
+    """The first pydantic error as 'dotted.field: rule' (one line); `top` for the root."""
     first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"]) or "scenario"
+    loc = ".".join(str(p) for p in first["loc"]) or top
     msg = first["msg"].removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
-        msg = "unknown key (not part of the schema)"
+        msg = f"unknown key (not part of {schema})"
     elif first["type"] == "missing":
         msg = "is required"
     return ScenarioError(loc, msg)
