@@ -7,6 +7,7 @@ writing process dies. Temporaries are named ``.<name>.<random>.tmp``.
 import os
 import secrets
 from collections.abc import Callable
+from typing import Any
 from pathlib import Path
 
 
@@ -14,7 +15,7 @@ def temporary_name(path: Path) -> Path:
     return path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
 
 
-def write_with(path: Path, write: Callable[[Path], None]) -> None:
+def write_with(path: Path, write: Callable[[Path], Any]) -> None:
     """Call ``write(tmp)`` to fill a temporary file, fsync it and move it onto ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = temporary_name(path)

@@ -15,13 +15,18 @@ raw error (e = ω, ν = 1, no feed-forward); LITERAL is (22) as printed on the 6
 
 import math
 
-import numpy as np
-
 from ppcrl.core import layout as L
 from ppcrl.core.frame import wrap
 from ppcrl.core.funnel import transform
-from ppcrl.core.jit import jit
-from ppcrl.core.rbf import basis
+from ppcrl.core.jit import jit, jit_inline
+from ppcrl.core.rbf import basis, basis3
+
+
+@jit
+def leader_velocity(lv, lpsi, lth):  # type: ignore[no-untyped-def]
+    """Inertial velocity (m/s) of a leader state with speed lv, course lpsi, pitch lth."""
+    cth = math.cos(lth)
+    return lv * cth * math.cos(lpsi), lv * cth * math.sin(lpsi), lv * math.sin(lth)
 
 
 @jit
@@ -33,8 +38,14 @@ def velocity_command(ux, uy, uz, lvx, lvy, lvz, lpsi, lv,  # type: ignore[no-unt
     vertical corrections within ±CROSS·v_r and ±VERT·v_r, which keeps V_d from pointing
     backwards. Returns the commands and the saturated correction.
     """
-    ch = math.cos(lpsi)
-    sh = math.sin(lpsi)
+    return velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, math.cos(lpsi), math.sin(lpsi), lv,
+                               v, psi, eta_v, p, i)
+
+
+@jit_inline
+def velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv,  # type: ignore[no-untyped-def]
+                        v, psi, eta_v, p, i):
+    """`velocity_command` with the leader heading given as ch = cos ψ_r, sh = sin ψ_r."""
     along = ux * ch + uy * sh
     cross = -ux * sh + uy * ch
     along = min(max(along, (p[L.ALONG_MIN, i] - 1.0) * lv), (p[L.ALONG_MAX, i] - 1.0) * lv)
@@ -59,6 +70,40 @@ def velocity_command(ux, uy, uz, lvx, lvy, lvz, lpsi, lv,  # type: ignore[no-unt
 
 
 @jit
+def control_literal(w, zeta, leader, v, psi, th,  # type: ignore[no-untyped-def]
+                    psi_hat, ca, centres, widths, p, i, e, phi, out):
+    """Kind LITERAL: law (22) as printed on ξ = [ω; Δφ] with the leader feed-forward."""
+    c = p[L.GAIN_C, i]
+    a2 = 2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i]
+    rel0 = v - leader[3]
+    rel1 = wrap(psi - leader[4])
+    rel2 = th - leader[5]
+    for k in range(3):
+        e[k], _, _ = transform(w[k], zeta[k])
+    e[3], nu30, _ = transform(rel0, zeta[0])
+    e[4], nu31, _ = transform(rel1, zeta[1])
+    e[5], nu32, _ = transform(rel2, zeta[2])
+    s = basis(e[:6], centres, widths, phi)
+    ee = 0.0
+    for k in range(6):
+        ee += e[k] * e[k]
+    gain = psi_hat * s / a2
+    # out = χ̂_aᵀφ on the attitude rows
+    for k in range(3):
+        acc = 0.0
+        for j in range(phi.shape[0]):
+            acc += ca[j, k] * phi[j]
+        out[k] = acc
+    u0 = -p[L.ETA_NOM, i] * nu30 * (c * e[3] + e[3] * gain + 0.5 * out[0])
+    u1 = -p[L.ETA_NOM + 1, i] * nu31 * (c * e[4] + e[4] * gain + 0.5 * out[1])
+    u2 = -p[L.ETA_NOM + 2, i] * nu32 * (c * e[5] + e[5] * gain + 0.5 * out[2])
+    v_cmd = min(max(leader[3] + u0, p[L.V_MIN, i]), p[L.V_MAX, i])
+    pmax = p[L.PITCH_MAX, i]
+    th_cmd = min(max(leader[5] + u2, -pmax), pmax)
+    return v_cmd, leader[4] + u1, th_cmd, s, ee * s / a2
+
+
+@jit
 def control(kind, w, zeta, zeta_dot, leader, v, psi, th,  # type: ignore[no-untyped-def]
             psi_hat, ca, centres, widths, p, i, e, phi, out):
     """Commands for one follower.
@@ -69,69 +114,79 @@ def control(kind, w, zeta, zeta_dot, leader, v, psi, th,  # type: ignore[no-unty
     e (6,), phi (L,), out (3,): scratch filled with the transformed error, basis, actor output.
     Returns (v*, ψ*, θ*, s = ‖φ‖², Ψ̂ drive eᵀe s/(2a²), e-dimension used).
     """
+    if kind == L.LITERAL:
+        return control_literal(w, zeta, leader, v, psi, th, psi_hat, ca, centres, widths,
+                               p, i, e, phi, out)
+    lv = leader[3]
+    lvx, lvy, lvz = leader_velocity(lv, leader[4], leader[5])
+    v_cmd, psi_cmd, th_cmd, s, drive, e[0], e[1], e[2], out[0], out[1], out[2] = \
+        control_position(kind, w[0], w[1], w[2], zeta[0], zeta[1], zeta[2],
+                         zeta_dot[0], zeta_dot[1], zeta_dot[2], lvx, lvy, lvz,
+                         math.cos(leader[4]), math.sin(leader[4]), lv, v, psi,
+                         psi_hat, ca[:, :, None], 0, centres, widths, p, i, phi)
+    return v_cmd, psi_cmd, th_cmd, s, drive
+
+
+@jit_inline
+def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-def]
+                     zd0, zd1, zd2, lvx, lvy, lvz, ch, sh, lv, v, psi,
+                     psi_hat, ca, col, centres, widths, p, i, phi):
+    """The position-error law of kinds PPC_RL, NO_RL and NO_PPC with scalar inputs.
+
+    (w, z, zd): ω, ζ, ζ̇ per axis; (lvx, lvy, lvz) the leader velocity, ch, sh = cos, sin of
+    its course, lv its speed; ca (L, 3, N) actor weights, used at column col; phi (L,) is
+    filled with the basis.
+    Returns (v*, ψ*, θ*, s, Ψ̂ drive, e_x, e_y, e_z, (χ̂_aᵀφ)_x, _y, _z).
+    """
     c = p[L.GAIN_C, i]
     a2 = 2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i]
-    lv = leader[3]
-    cth = math.cos(leader[5])
-    lvx = lv * cth * math.cos(leader[4])
-    lvy = lv * cth * math.sin(leader[4])
-    lvz = lv * math.sin(leader[5])
-    if kind == L.LITERAL:
-        rel0 = v - leader[3]
-        rel1 = wrap(psi - leader[4])
-        rel2 = th - leader[5]
-        nu3 = np.empty(3)
-        for k in range(3):
-            e[k], _, _ = transform(w[k], zeta[k])
-        e[3], nu3[0], _ = transform(rel0, zeta[0])
-        e[4], nu3[1], _ = transform(rel1, zeta[1])
-        e[5], nu3[2], _ = transform(rel2, zeta[2])
-        s = basis(e[:6], centres, widths, phi)
-        ee = 0.0
-        for k in range(6):
-            ee += e[k] * e[k]
-        gain = psi_hat * s / a2
-        # out = χ̂_aᵀφ on the attitude rows
-        for k in range(3):
-            acc = 0.0
-            for j in range(phi.shape[0]):
-                acc += ca[j, k] * phi[j]
-            out[k] = acc
-        u0 = -p[L.ETA_NOM, i] * nu3[0] * (c * e[3] + e[3] * gain + 0.5 * out[0])
-        u1 = -p[L.ETA_NOM + 1, i] * nu3[1] * (c * e[4] + e[4] * gain + 0.5 * out[1])
-        u2 = -p[L.ETA_NOM + 2, i] * nu3[2] * (c * e[5] + e[5] * gain + 0.5 * out[2])
-        v_cmd = min(max(leader[3] + u0, p[L.V_MIN, i]), p[L.V_MAX, i])
-        pmax = p[L.PITCH_MAX, i]
-        th_cmd = min(max(leader[5] + u2, -pmax), pmax)
-        return v_cmd, leader[4] + u1, th_cmd, s, ee * s / a2
     nu0 = 1.0
     nu1 = 1.0
     nu2 = 1.0
     if kind == L.NO_PPC:
-        e[0] = w[0]
-        e[1] = w[1]
-        e[2] = w[2]
+        e0 = w0
+        e1 = w1
+        e2 = w2
     else:
-        e[0], nu0, _ = transform(w[0], zeta[0])
-        e[1], nu1, _ = transform(w[1], zeta[1])
-        e[2], nu2, _ = transform(w[2], zeta[2])
-    s = basis(e[:3], centres, widths, phi)
-    ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+        e0, nu0, _ = transform(w0, z0)
+        e1, nu1, _ = transform(w1, z1)
+        e2, nu2, _ = transform(w2, z2)
+    s = basis3(e0, e1, e2, centres, widths, phi)
+    ee = e0 * e0 + e1 * e1 + e2 * e2
     gain = c + psi_hat * s / a2
-    for k in range(3):
-        acc = 0.0
-        if kind != L.NO_RL:
-            for j in range(phi.shape[0]):
-                acc += ca[j, k] * phi[j]
-        out[k] = acc
-    ux = -nu0 * (gain * e[0] + 0.5 * out[0])
-    uy = -nu1 * (gain * e[1] + 0.5 * out[1])
-    uz = -nu2 * (gain * e[2] + 0.5 * out[2])
+    o0 = 0.0
+    o1 = 0.0
+    o2 = 0.0
+    if kind != L.NO_RL:
+        for j in range(phi.shape[0]):
+            o0 += ca[j, 0, col] * phi[j]
+            o1 += ca[j, 1, col] * phi[j]
+            o2 += ca[j, 2, col] * phi[j]
+    ux = -nu0 * (gain * e0 + 0.5 * o0)
+    uy = -nu1 * (gain * e1 + 0.5 * o1)
+    uz = -nu2 * (gain * e2 + 0.5 * o2)
     if kind != L.NO_PPC:
-        ux += w[0] * zeta_dot[0] / zeta[0]
-        uy += w[1] * zeta_dot[1] / zeta[1]
-        uz += w[2] * zeta_dot[2] / zeta[2]
-    v_cmd, psi_cmd, th_cmd = velocity_command(
-        ux, uy, uz, lvx, lvy, lvz, leader[4], lv, v, psi, p[L.ETA_NOM, i], p, i
+        ux += w0 * zd0 / z0
+        uy += w1 * zd1 / z1
+        uz += w2 * zd2 / z2
+    v_cmd, psi_cmd, th_cmd = velocity_command_cs(
+        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, p[L.ETA_NOM, i], p, i
     )
-    return v_cmd, psi_cmd, th_cmd, s, ee * s / a2
+    return v_cmd, psi_cmd, th_cmd, s, ee * s / a2, e0, e1, e2, o0, o1, o2
+
+
+@jit_inline
+def actuator_limits(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: ignore[no-untyped-def]
+                    rate_limited, p, i, dt):
+    """Actuator saturation, then (when rate_limited, i.e. after the first step) rate limits
+    relative to the previous command (prev_*)."""
+    v_cmd = min(max(v_cmd, p[L.CMD_V_MIN, i]), p[L.CMD_V_MAX, i])
+    th_cmd = min(max(th_cmd, -p[L.CMD_PITCH_MAX, i]), p[L.CMD_PITCH_MAX, i])
+    if rate_limited:
+        lim = p[L.RATE_V, i] * dt
+        v_cmd = prev_v + min(max(v_cmd - prev_v, -lim), lim)
+        lim = p[L.RATE_PSI, i] * dt
+        psi_cmd = prev_psi + min(max(wrap(psi_cmd - prev_psi), -lim), lim)
+        lim = p[L.RATE_TH, i] * dt
+        th_cmd = prev_th + min(max(th_cmd - prev_th, -lim), lim)
+    return v_cmd, psi_cmd, th_cmd

@@ -1,6 +1,60 @@
 """The one place that decides how core functions are compiled."""
 
+import hashlib
+from pathlib import Path
+
 from numba import njit
 
 #: Decorator for scalar core functions: compiled, cached across processes, inlinable.
-jit = njit(cache=True, fastmath=False, nogil=True)
+#: error_model="numpy": a float division by zero gives inf/nan (caught by the kernel's
+#: divergence check) instead of raising, which keeps branches out of the inner loop.
+jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+
+#: The same without reference counting (Numba's `_nrt=False`): for functions that take
+#: arrays, allocate none, and sit in the kernel's inner loop, where each call would
+#: otherwise pay two atomic operations per array argument (on counters shared by all threads).
+jit_inline = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
+                  _nrt=False)
+
+
+def _install_core_cache_stamp() -> None:
+    """Make every cached core function depend on all of `ppcrl.core`'s sources.
+
+    Numba stamps a cache entry with its own source file only, and a compiled caller embeds
+    its callees: after editing, say, funnel.py, a cached kernel would silently keep the old
+    funnel. Here the stamp of each function defined in this directory is a hash of every
+    module in it, so any edit recompiles what depends on it. (Private Numba API; without
+    it caching works as before.)
+    """
+    try:
+        from numba.core import caching
+    except ImportError:  # pragma: no cover
+        return
+    core = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for p in sorted(core.glob("*.py")):
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    stamp = h.hexdigest()
+
+    class _CoreStamp:
+        def get_source_stamp(self) -> str:
+            return stamp
+
+        @classmethod
+        def from_function(cls, py_func, py_file):  # type: ignore[no-untyped-def]
+            if Path(py_file).resolve().parent != core:
+                return None
+            return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+    try:
+        bases = [caching.UserProvidedCacheLocator, caching.InTreeCacheLocator]
+        classes = [type(f"Core{b.__name__}", (_CoreStamp, b), {}) for b in bases]
+        locs = caching.CacheImpl._locator_classes
+        if not any(getattr(c, "__name__", "").startswith("Core") for c in locs):
+            locs[:0] = classes  # type: ignore[assignment]
+    except AttributeError:  # pragma: no cover - another Numba layout
+        return
+
+
+_install_core_cache_stamp()

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from ppcrl.core.jit import jit
+from ppcrl.core.jit import jit, jit_inline
 
 
 @jit
@@ -16,6 +16,25 @@ def basis(e: np.ndarray, centres: np.ndarray, widths: np.ndarray, out: np.ndarra
         for k in range(e.shape[0]):
             dk = e[k] - centres[j, k]
             d2 += dk * dk
+        p = math.exp(-d2 / (2.0 * widths[j] * widths[j]))
+        out[j] = p
+        s += p * p
+    return s
+
+
+@jit_inline
+def basis3(e0: float, e1: float, e2: float, centres: np.ndarray, widths: np.ndarray,
+           out: np.ndarray) -> float:
+    """`basis` for d = 3 with e given as scalars (the same sums in the same order)."""
+    s = 0.0
+    for j in range(centres.shape[0]):
+        d2 = 0.0
+        dk = e0 - centres[j, 0]
+        d2 += dk * dk
+        dk = e1 - centres[j, 1]
+        d2 += dk * dk
+        dk = e2 - centres[j, 2]
+        d2 += dk * dk
         p = math.exp(-d2 / (2.0 * widths[j] * widths[j]))
         out[j] = p
         s += p * p

@@ -6,19 +6,23 @@ kernel) for runs of up to `SEP_EXACT_MAX` followers and uses a k-d tree (SciPy c
 O(M log M)) every `separation_every` steps above that.
 """
 
+import itertools
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ppcrl.core import layout as L
-from ppcrl.core.kernel import advance_parallel, advance_serial
+from ppcrl.core.kernel import kernel_for, run_groups
 from ppcrl.engine.batch import Batch
 
 SEP_EXACT_MAX = 64
-PARALLEL_MIN_AGENTS = 4096
+PARALLEL_MIN_AGENTS = 64
+#: agents per run group (the unit of cache blocking and of parallel work)
+GROUP_AGENTS = 256
 
 
 @dataclass
@@ -51,41 +55,147 @@ def _kd_separation(batch: Batch) -> None:
         RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], float(d[:, 1].min()))
 
 
-def choose_kernel(n_agents: int, parallel: bool | None = None):  # type: ignore[no-untyped-def]
-    """The serial kernel for small batches, the multi-threaded one for large ones."""
+def padded(a: np.ndarray) -> np.ndarray:
+    """`a` copied into a buffer whose last axis is padded, returned as a view of shape a.shape.
+
+    The batch arrays are (quantity, agent): one agent's quantities lie one row stride apart.
+    With a power-of-two agent count that stride is a multiple of 4 KiB, so all of them fall
+    into one L1 cache set and evict each other; an odd number of 64-byte lines per row
+    spreads them over every set. The view is never contiguous, so the kernel always gets
+    the same array types (one compiled variant).
+    """
+    n = a.shape[-1]
+    npad = -(-(n + 1) // 8) * 8
+    if (npad // 8) % 2 == 0:
+        npad += 8
+    buf = np.empty((*a.shape[:-1], npad), dtype=a.dtype)
+    view = buf[..., :n]
+    view[...] = a
+    return view
+
+
+def _is_padded(a: np.ndarray) -> bool:
+    return a.base is not None and not a.flags.c_contiguous
+
+
+def pad_batch(batch: Batch) -> None:
+    """Re-home the batch's per-agent and per-run arrays in padded buffers (see `padded`).
+
+    Values are unchanged and the batch keeps working as before; arrays are replaced one at a
+    time so the extra memory is at most one array.
+    """
+    pi = (0, 1, 2, 3, 4)  # P, IP, RP, RIP, SEG (centres and widths stay as they are)
+    params = list(batch.params)
+    for j in pi:
+        if not _is_padded(params[j]):
+            params[j] = padded(params[j])
+            batch.params = tuple(params)
+    state = list(batch.state)
+    for j, a in enumerate(state):
+        if a.ndim > 1 and not _is_padded(a):
+            state[j] = padded(a)
+            batch.state = tuple(state)
+    acc = list(batch.acc)
+    for j, a in enumerate(acc):
+        if not _is_padded(a):
+            acc[j] = padded(a)
+            batch.acc = tuple(acc)
+    del params, state, acc
+
+
+def has_faults(batch: Batch) -> bool:
+    """Whether any sensor, link, disturbance or gust fault is on in the batch."""
+    P, IP, RP = batch.params[0], batch.params[1], batch.params[2]
+    return bool(IP[L.MEAS_ON].any() or IP[L.LEAD_DELAY].any() or IP[L.DIST_ON].any()
+                or IP[L.EXTRAP].any() or (P[L.LOSS_P] > 0.0).any()
+                or (RP[L.GUST_A:L.GUST_A + 3] != 0.0).any() or (RP[L.TURB_TAU] > 0.0).any())
+
+
+def choose_kernel(batch: Batch):  # type: ignore[no-untyped-def]
+    """The compiled kernel variant the batch needs (fault code and the literal law only if used).
+
+    Every variant computes the same bits for a batch it accepts.
+    """
+    literal = bool((batch.params[1][L.KIND] == L.LITERAL).any())
+    return kernel_for(has_faults(batch), literal)
+
+
+def worker_count(n_agents: int, parallel: bool | None = None) -> int:
+    """Threads for a batch: one for small batches, every available core for large ones."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
     if parallel is None:
-        parallel = n_agents >= PARALLEL_MIN_AGENTS and (os.cpu_count() or 1) > 1
-    return advance_parallel if parallel else advance_serial
+        parallel = n_agents >= PARALLEL_MIN_AGENTS
+    return max(1, cpus) if parallel else 1
+
+
+def _split(groups: np.ndarray, RIP: np.ndarray, parts: int) -> list[np.ndarray]:
+    """Cut the group boundaries into `parts` contiguous pieces of about equal agent count."""
+    g = groups.shape[0] - 1
+    if parts <= 1 or g <= 1:
+        return [groups]
+    ends = RIP[L.R_FIRST, groups[1:] - 1] + RIP[L.R_COUNT, groups[1:] - 1]
+    total = float(ends[-1])
+    cuts = [0]
+    for p in range(1, parts):
+        j = int(np.searchsorted(ends, total * p / parts)) + 1
+        if cuts[-1] < j < g:
+            cuts.append(j)
+    cuts.append(g)
+    return [groups[a:b + 1] for a, b in itertools.pairwise(cuts)]
 
 
 def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
               parallel: bool | None = None, progress=None) -> RawOutput:  # type: ignore[no-untyped-def]
     """Advance a freshly built batch over its whole horizon (the batch's state is updated).
 
-    progress: optional callable(steps_done, steps_total) called between chunks.
+    parallel: None picks threads for large batches, True/False forces them on/off; results
+    are the same bits either way. progress: optional callable(steps_done, steps_total)
+    called between chunks.
     """
     n, dt = batch.steps, batch.dt
+    pad_batch(batch)
     nodes = batch.params[5].shape[0]
     n_log = n_log_samples(n, log_every)
     nvars = L.NLOG_FIXED + 2 * nodes
     log = np.full((n_log, nvars, batch.n_agents), np.nan) if n_log else np.zeros((1, nvars, 1))
     llog = np.full((n_log, 6, batch.n_runs), np.nan) if n_log else np.zeros((1, 6, 1))
-    max_m = int(batch.params[3][L.R_COUNT].max())
+    log = padded(log)
+    llog = padded(llog)
+    RIP = batch.params[3]
+    max_m = int(RIP[L.R_COUNT].max())
     exact = max_m <= SEP_EXACT_MAX
     steady_from = int(np.ceil((1.0 - batch.runs[0].scenario.sim.steady_fraction) * n))
-    kernel = choose_kernel(batch.n_agents, parallel)
+    kernel = choose_kernel(batch)
+    workers = worker_count(batch.n_agents, parallel)
+    target = max(1, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
+    groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
+    pieces = _split(groups, RIP, 4 * workers if workers > 1 else 1)
+    pool = ThreadPoolExecutor(workers) if len(pieces) > 1 else None
     chunk = separation_every if not exact else max(1, min(n + 1, 500))
     t0 = time.perf_counter()
-    k = 0
-    while k <= n:
-        k1 = min(n + 1, k + chunk)
-        if not exact and k % separation_every == 0:
-            _kd_separation(batch)
-        kernel(k, k1, n, dt, steady_from, log_every, separation_every, exact,
-               batch.params, batch.state, batch.acc, (log, llog))
-        k = k1
-        if progress is not None:
-            progress(min(k, n), n)
+    try:
+        k = 0
+        while k <= n:
+            k1 = min(n + 1, k + chunk)
+            if not exact and k % separation_every == 0:
+                _kd_separation(batch)
+            args = (k, k1, n, dt, steady_from, log_every, separation_every, exact,
+                    batch.params, batch.state, batch.acc, (log, llog))
+            if pool is None:
+                kernel(*args, groups)
+            else:
+                # the kernel releases the GIL; pieces hold disjoint runs, so threads never
+                # touch the same run or agent and the result does not depend on them
+                list(pool.map(lambda g, a=args: kernel(*a, g), pieces))
+            k = k1
+            if progress is not None:
+                progress(min(k, n), n)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     wall = time.perf_counter() - t0
     return RawOutput(batch=batch, log_every=log_every, log=log if n_log else None,
                      leader_log=llog if n_log else None, wall_time_s=wall)
