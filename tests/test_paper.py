@@ -1,6 +1,7 @@
 """The paper scenario and a harder manoeuvre hold their funnel and converge; determinism."""
 
 import numpy as np
+import pytest
 
 import ppcrl
 from ppcrl.engine.batch import build_batch
@@ -79,3 +80,24 @@ def test_runs_with_different_steady_windows_are_not_batched_together() -> None:
     both = ppcrl.simulate_runs([resolve(a), resolve(b)])
     assert _no_wall(both[1].metrics) == _no_wall(alone)
     assert both[0].metrics["steady_rmse"] != alone["steady_rmse"]
+
+
+@pytest.mark.parametrize("count", [4, 80])  # exact pairs and the k-d tree path
+def test_a_follower_lost_at_t0_never_counts_in_the_separation(count: int) -> None:
+    over = {"sim.duration": 2.0, "followers.pattern.count": count,
+            "followers.pattern.spacing": 30.0, "followers.initial_error_fraction": 0.5}
+    sc = ppcrl.load_scenario("vee-manoeuvre", over)
+    # put follower 1 on top of follower 0, then lose it at t = 0
+    from ppcrl.engine.setup import resolve as _resolve
+
+    r = _resolve(sc)
+    r.init[1, :3] = r.init[0, :3] + [0.01, 0.0, 0.0]
+    clean = ppcrl.simulate_runs([r])[0].metrics["min_separation_m"]
+    assert clean < 0.1
+    sc_lost = ppcrl.load_scenario("vee-manoeuvre", {**over, "faults.loss": [{"uav": 1,
+                                                                            "time_s": 0.0}]})
+    r2 = _resolve(sc_lost)
+    r2.init[1, :3] = r2.init[0, :3] + [0.01, 0.0, 0.0]
+    m = ppcrl.simulate_runs([r2])[0].metrics
+    assert m["lost_uavs"] == [1]
+    assert m["min_separation_m"] > 5.0

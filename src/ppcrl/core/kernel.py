@@ -96,10 +96,10 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 if sep_exact and k % sep_every == 0:
                     best = RACC[L.R_SEP_MIN, r]
                     for a in range(first, last):
-                        if ALIVE[a] != 1.0:
+                        if ALIVE[a] != 1.0 or t >= P[L.LOST_AT, a]:
                             continue
                         for b in range(a + 1, last):
-                            if ALIVE[b] != 1.0:
+                            if ALIVE[b] != 1.0 or t >= P[L.LOST_AT, b]:
                                 continue
                             dx = S[0, a] - S[0, b]
                             dy = S[1, a] - S[1, b]

@@ -40,15 +40,17 @@ def n_log_samples(steps: int, log_every: int) -> int:
     return steps // log_every + 1 if log_every > 0 else 0
 
 
-def _kd_separation(batch: Batch) -> None:
+def _kd_separation(batch: Batch, t: float) -> None:
+    """Fold the nearest-neighbour distance at time t into each run's minimum separation."""
     S, ALIVE = batch.state[0], batch.state[7]
-    RIP = batch.params[3]
+    P, RIP = batch.params[0], batch.params[3]
     RACC = batch.acc[1]
     for r in range(batch.n_runs):
         if RACC[L.R_DIV_STEP, r] >= 0:
             continue
         a, m = int(RIP[L.R_FIRST, r]), int(RIP[L.R_COUNT, r])
-        pos = S[:3, a:a + m][:, ALIVE[a:a + m] == 1.0].T
+        flying = (ALIVE[a:a + m] == 1.0) & (t < P[L.LOST_AT, a:a + m])
+        pos = S[:3, a:a + m][:, flying].T
         if pos.shape[0] < 2:
             continue
         d, _ = cKDTree(pos).query(pos, k=2)
@@ -181,7 +183,7 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
         while k <= n:
             k1 = min(n + 1, k + chunk)
             if not exact and k % separation_every == 0:
-                _kd_separation(batch)
+                _kd_separation(batch, k * dt)
             args = (k, k1, n, dt, steady_from, log_every, separation_every, exact,
                     batch.params, batch.state, batch.acc, (log, llog))
             if pool is None:
