@@ -7,8 +7,8 @@ writing process dies. Temporaries are named ``.<name>.<random>.tmp``.
 import os
 import secrets
 from collections.abc import Callable
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 
 def temporary_name(path: Path) -> Path:
