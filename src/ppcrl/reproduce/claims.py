@@ -55,14 +55,16 @@ def bounds(results: dict[str, Any]) -> dict[str, Any]:
     nominal_ok = num["nominal_violations"] == 0 and _lt(num["nominal_max_ratio"], 1.0)
     seeds_ok = num["clean_runs_with_violations"] == 0 and num["disturbed_runs_with_violations"] == 0
     verdict = HOLDS if nominal_ok and seeds_ok else PARTLY if nominal_ok else FAILS
+    def _when(cond: str) -> str:
+        t = num[f"{cond}_violation_time_s"]
+        return "" if t is None else f", first left on average at t = {_fmt(t)} s"
+
     ev = (f"PPC-RL worst |ω|/ζ {_fmt(num['nominal_max_ratio'])} in the nominal run "
           f"({num['nominal_violations']} violating samples); over {num['n_seeds']} seeded "
           f"starts the funnel was left in {num['clean_runs_with_violations']} clean runs "
-          f"(worst ratio {_fmt(num['clean_worst_ratio'])}, reached on average at t = "
-          f"{_fmt(num['clean_violation_time_s'])} s) and "
+          f"(worst ratio {_fmt(num['clean_worst_ratio'])}{_when('clean')}) and "
           f"{num['disturbed_runs_with_violations']} disturbed runs (worst "
-          f"{_fmt(num['disturbed_worst_ratio'])}, at t = "
-          f"{_fmt(num['disturbed_violation_time_s'])} s)")
+          f"{_fmt(num['disturbed_worst_ratio'])}{_when('disturbed')})")
     return _claim("bounds", "Formation errors stay inside the prescribed bounds (PPC-RL)",
                   "§4.2, Fig. 3; Conclusions",
                   "holds: no violation in the nominal run nor in any seeded run (clean and "

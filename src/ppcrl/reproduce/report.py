@@ -58,7 +58,8 @@ def _verdicts(results: dict[str, Any]) -> list[Block]:
         Block("p", f"Each verdict is computed from the measurements by the rule listed under "
                    f"'How the verdicts are decided'. Of {len(results['claims'])} claims: "
                    f"{counts['holds']} hold, {counts['partly']} hold partly, "
-                   f"{counts['does not hold']} do not hold."),
+                   f"{counts['does not hold']} "
+                   f"{'does' if counts['does not hold'] == 1 else 'do'} not hold."),
         Block("table", header=["Claim", "Paper", "Verdict", "Numbers"], rows=rows),
     ]
 
