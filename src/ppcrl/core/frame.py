@@ -1,7 +1,7 @@
 """Reference frame and angle conventions.
 
-Local inertial frame: x north, y east, z up (altitude), metres. Course ψ is measured clockwise
-from north (so ẋ = v cosψ cosθ, ẏ = v sinψ cosθ), pitch θ positive nose up, radians.
+Local inertial frame: x north, y east, z up (altitude), metres. Course ψ is measured
+clockwise from north (so ẋ = v cosψ cosθ, ẏ = v sinψ cosθ), pitch θ positive nose up, radians.
 Headings are kept unwrapped in the state; every difference of angles goes through `wrap`.
 """
 
