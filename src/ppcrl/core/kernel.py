@@ -52,7 +52,7 @@ NRC = 9
 def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
              params, state, acc, logs, groups):  # type: ignore[no-untyped-def]
     P, IP, RP, RIP, SEG, centres, widths = params
-    S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, _SCR = state
+    S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW = state
     ACC, RACC = acc
     LOG, LLOG = logs
     Dl = LH.shape[0]
@@ -460,12 +460,6 @@ def kernel_for(faults: bool, literal: bool):  # type: ignore[no-untyped-def]
 
 #: The general kernel (every feature), kept under its historical name.
 advance_serial = KERNELS[(True, True)]
-
-
-def empty_scratch(nodes: int, n_agents: int) -> np.ndarray:
-    """Placeholder kept in the batch state for compatibility: the kernel needs no per-agent
-    scratch (it keeps a few doubles per worker thread and per run group)."""
-    return np.zeros((1, 1))
 
 
 def run_groups(first: np.ndarray, count: np.ndarray, target: int) -> np.ndarray:

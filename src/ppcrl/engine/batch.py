@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppcrl.core import layout as L
-from ppcrl.core.kernel import empty_scratch
 from ppcrl.engine.setup import Resolved
 from ppcrl.errors import ScenarioError
 
@@ -25,7 +24,7 @@ class Batch:
     dt: float
     steps: int
     params: tuple  # (P, IP, RP, RIP, SEG, centres, widths)
-    state: tuple  # (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, SCR)
+    state: tuple  # (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW)
     acc: tuple  # (ACC, RACC)
 
     @property
@@ -121,7 +120,6 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
             "layout or literal/other controller kind")
     first = runs[0]
     dt, steps = first.scenario.sim.dt, first.steps
-    nodes = first.centres.shape[0]
     ps, ips, rps, rips, segs_all = [], [], [], [], []
     col = 0
     for j, r in enumerate(runs):
@@ -161,7 +159,6 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     dl = int(IP[L.LEAD_DELAY].max()) + 1
     LH = np.zeros((dl, 6, len(runs)))
     RW = np.zeros((9, len(runs)))
-    SCR = empty_scratch(nodes, n)
     ACC = np.zeros((L.NACC, n))
     ACC[L.A_LAST_BAD] = -1.0
     ACC[L.A_LOST_T] = math.inf
@@ -174,5 +171,5 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     else:
         centres6 = centres
     params = (P, IP, RP, RIP, SEG, centres6, np.ascontiguousarray(first.widths))
-    state = (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, SCR)
+    state = (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW)
     return Batch(runs=runs, dt=dt, steps=steps, params=params, state=state, acc=(ACC, RACC))
