@@ -17,6 +17,15 @@ def _uavs(m: int) -> np.ndarray:
     return np.unique(np.linspace(0, m - 1, min(m, MAX_LINES)).round().astype(int))
 
 
+def uav_lines(ax, t: np.ndarray, y: np.ndarray, ylabel: str,  # type: ignore[no-untyped-def]
+              uavs: "np.ndarray | range | None" = None) -> None:
+    """Draw y[:, i] against t for each UAV i (labelled 'UAV i+1'), with a y label and grid."""
+    for i in range(y.shape[1]) if uavs is None else uavs:
+        ax.plot(t, y[:, i], lw=1, label=f"UAV {i + 1}")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+
+
 def _save(fig: Figure, path: Path) -> str:
     FigureCanvasAgg(fig)
     fig.tight_layout()
@@ -37,12 +46,9 @@ def fig3_position_errors(res: "Result", path: Path) -> str:
     fig, axes = _grid(3, f"Position errors and funnels ({res.resolved.kind})")
     for ax, axis in zip(axes, "xyz", strict=True):
         w, z = res.series(f"omega_{axis}"), res.series(f"zeta_{axis}")
-        for i in _uavs(w.shape[1]):
-            ax.plot(t[keep], w[keep, i], lw=1, label=f"UAV {i + 1}")
+        uav_lines(ax, t[keep], w[keep], f"ω_{axis} (m)", _uavs(w.shape[1]))
         ax.plot(t[keep], z[keep].max(axis=1), "k--", lw=1, label="±ζ")
         ax.plot(t[keep], -z[keep].max(axis=1), "k--", lw=1)
-        ax.set_ylabel(f"ω_{axis} (m)")
-        ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t (s)")
     axes[0].legend(fontsize=7, ncol=6, loc="upper right")
     return _save(fig, path)
@@ -56,10 +62,7 @@ def fig4_attitude_errors(res: "Result", path: Path) -> str:
     rows = (("dv", "Δv (m/s)", 1.0), ("dpsi", "Δψ (deg)", 180 / np.pi),
             ("dtheta", "Δθ (deg)", 180 / np.pi))  # fmt: skip
     for ax, (key, label, scale) in zip(axes, rows, strict=True):
-        for i in _uavs(att[key].shape[1]):
-            ax.plot(t[keep], att[key][keep, i] * scale, lw=1, label=f"UAV {i + 1}")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
+        uav_lines(ax, t[keep], att[key][keep] * scale, label, _uavs(att[key].shape[1]))
     axes[-1].set_xlabel("t (s)")
     axes[0].legend(fontsize=7, ncol=6, loc="upper right")
     return _save(fig, path)

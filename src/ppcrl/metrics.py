@@ -58,8 +58,8 @@ def _block(acc: np.ndarray, dt: float, n: int) -> dict[str, Any]:
     return out
 
 
-def run_metrics(acc: np.ndarray, racc: np.ndarray, dt: float, n: int, wall: float,
-                lost_at: np.ndarray) -> dict[str, Any]:
+def run_metrics(acc: np.ndarray, racc: np.ndarray, dt: float, n: int,
+                wall: float) -> dict[str, Any]:
     """metrics.json content for one run: acc (NACC, M) its agents, racc (NRACC,) its run."""
     div_step = int(racc[L.R_DIV_STEP])
     out = _block(acc, dt, n)
@@ -84,7 +84,3 @@ def run_metrics(acc: np.ndarray, racc: np.ndarray, dt: float, n: int, wall: floa
     out["per_uav"] = per
     return out
 
-
-#: keys every metrics dict has at its top level (besides per_uav and candidates)
-SUMMARY_KEYS = ("mse", "rmse", "mae", "steady_rmse", "max_funnel_ratio", "funnel_violations",
-                "min_separation_m", "control_energy", "convergence_time_s", "diverged")

@@ -2,8 +2,6 @@
 
 from collections.abc import Sequence
 
-import numpy as np
-
 from ppcrl.core import layout as L
 from ppcrl.engine.batch import build_batch, structure_key
 from ppcrl.engine.driver import run_batch
@@ -20,7 +18,7 @@ def _results(raw, wall_share: float) -> list[Result]:  # type: ignore[no-untyped
     out = []
     for j, r in enumerate(b.runs):
         a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
-        metrics = run_metrics(ACC[:, a:a + m], RACC[:, j], b.dt, b.steps, wall_share, r.lost_at)
+        metrics = run_metrics(ACC[:, a:a + m], RACC[:, j], b.dt, b.steps, wall_share)
         log = raw.log[:, :, a:a + m] if raw.log is not None else None
         llog = raw.leader_log[:, :, j] if raw.leader_log is not None else None
         out.append(Result(resolved=r, metrics=metrics, log=log, leader_log=llog,
@@ -58,9 +56,3 @@ def simulate(scenario: Scenario, controller: str | None = None,
     every = scenario.sim.log_every if log_every is None else log_every
     return simulate_runs([r], log_every=every)[0]
 
-
-def final_positions(result: Result) -> np.ndarray:
-    """(M, 3) positions at the last logged sample (convenience for tests)."""
-    if result.log is None:
-        raise ValueError("result has no time series (log_every = 0)")
-    return result.log[-1, 0:3, :].T

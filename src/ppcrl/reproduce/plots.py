@@ -11,6 +11,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ppcrl.figures import uav_lines
+
 if TYPE_CHECKING:
     from ppcrl.result import Result
 
@@ -38,13 +40,9 @@ def fig3d(res: "Result", tuned: "Result", path: Path) -> str:
         ax = fig.add_subplot(2, 1, k + 1)
         keep = r.valid
         t = r.t[keep]
-        w = r.series("omega_z")[keep]
-        for i in range(w.shape[1]):
-            ax.plot(t, w[:, i], lw=1, label=f"UAV {i + 1}")
+        uav_lines(ax, t, r.series("omega_z")[keep], "ω_z (m)")
         _funnel(ax, t, r.series("zeta_z")[keep].max(axis=1))
         ax.set_title(title, fontsize=9)
-        ax.set_ylabel("ω_z (m)")
-        ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=5, loc="upper right")
     fig.axes[-1].set_xlabel("t (s)")
     fig.suptitle("Fig. 3d analogue: z error without prescribed performance control")
@@ -58,13 +56,9 @@ def fig4d(no_ppc: "Result", ppc: "Result", path: Path) -> str:
         ax = fig.add_subplot(2, 1, k + 1)
         keep = r.valid
         t = r.t[keep]
-        d = np.degrees(r.attitude_errors()["dtheta"][keep])
-        for i in range(d.shape[1]):
-            ax.plot(t, d[:, i], lw=1, label=f"UAV {i + 1}")
+        uav_lines(ax, t, np.degrees(r.attitude_errors()["dtheta"][keep]), "Δθ (deg)")
         ax.set_title(title + " (the position-level design puts no funnel on pitch)",
                      fontsize=9)
-        ax.set_ylabel("Δθ (deg)")
-        ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=4, loc="upper right")
     fig.axes[-1].set_xlabel("t (s)")
     fig.suptitle("Fig. 4d analogue: pitch error without prescribed performance control")
