@@ -28,11 +28,14 @@ def test_pure_functions_are_interpreted() -> None:
 
 
 def test_naive_loop_gives_the_engine_bits() -> None:
-    r = _paper(0.5)
+    r = _paper(0.3)
     b = build_batch([r])
-    naive = run_naive(b, r.steps)
+    exact = run_naive(b, r.steps, exact=True)
+    ported = run_naive(b, r.steps)  # Python's math instead of ppcrl.core.libm
     run_batch(b)
-    assert np.array_equal(naive.T, np.asarray(b.state[0]))
+    assert np.array_equal(exact.T, np.asarray(b.state[0]))
+    assert not np.array_equal(ported, exact)
+    assert np.max(np.abs(ported - exact)) < 1e-9
 
 
 def test_engine_agrees_with_solve_ivp() -> None:

@@ -10,10 +10,14 @@ Prescribed performance control with a simplified actor–critic (Qiang, Han, Sun
     True
 """
 
-from ppcrl.engine.simulate import simulate, simulate_runs
-from ppcrl.errors import DivergenceError, PpcrlError, ScenarioError
-from ppcrl.result import Result
-from ppcrl.scenario import Scenario, builtin_names, load_scenario, scenario_toml
+from ppcrl._vector_width import prefer_wide_vectors
+
+prefer_wide_vectors()
+
+from ppcrl.engine.simulate import simulate, simulate_runs  # noqa: E402
+from ppcrl.errors import DivergenceError, PpcrlError, ScenarioError  # noqa: E402
+from ppcrl.result import Result  # noqa: E402
+from ppcrl.scenario import Scenario, builtin_names, load_scenario, scenario_toml  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = [

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ppcrl.bench.naive import adaptive_py, check_supported, commands, leader_targets, learn_py
+from ppcrl.bench.naive import PY, check_supported, commands, leader_targets
 from ppcrl.bench.pure import pure
 from ppcrl.core import layout as L
 from ppcrl.core.plant import follower_rhs, leader_rhs
@@ -48,9 +48,9 @@ def run_reference(batch: Batch, steps: int, rtol: float = 1e-12,
                                           actors[i], centres, widths, prev[i], k, dt)
             prev[i] = cmd
             cmds.append(cmd)
-            learn_py(phi, s, actors[i], critics[i], P[L.K_A, i], P[L.K_C, i], dt)
+            PY.learn(phi, s, actors[i], critics[i], P[L.K_A, i], P[L.K_C, i], dt)
             b = P[L.GAIN_B, i]
-            psi_hat[i] = adaptive_py(psi_hat[i], drive, b, dt, math.exp(-b * dt))
+            psi_hat[i] = PY.adaptive(psi_hat[i], drive, b, dt, math.exp(-b * dt))
         vt, rate, tht = leader_targets(SEG, RIP, 0, t)
 
         def rhs(_t, z, cmds=cmds, vt=vt, rate=rate, tht=tht):  # type: ignore[no-untyped-def]

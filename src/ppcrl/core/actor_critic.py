@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from ppcrl.core.jit import jit, jit_inline
+from ppcrl.core.libm import exp
 
 
 @jit
@@ -50,8 +51,8 @@ def learn_step_at(
     """
     if s <= 0.0:
         return
-    ec = math.exp(-k_c * s * dt)
-    ea = math.exp(-k_a * s * dt)
+    ec = exp(-k_c * s * dt)
+    ea = exp(-k_a * s * dt)
     inv = 1.0 / math.sqrt(s)
     if ca.shape[1] == 3:
         # m = 3 (every controller kind): the same sums in the same order, the three columns
@@ -94,7 +95,7 @@ def learn_step_at(
             cc[j, k, col] += phi[j] * dc
 
 
-@jit
+@jit_inline
 def adaptive_step(psi_hat: float, drive: float, b: float, dt: float, decay: float) -> float:
     """Ψ̂ after one step dt of Ψ̂̇ = −bΨ̂ + drive with drive held; decay = e^(−b dt)."""
     if b > 0.0:

@@ -19,14 +19,16 @@ from ppcrl.core import layout as L
 from ppcrl.core.frame import wrap
 from ppcrl.core.funnel import transform
 from ppcrl.core.jit import jit, jit_inline
+from ppcrl.core.libm import asin, atan2, sincos
 from ppcrl.core.rbf import basis, basis3
 
 
-@jit
+@jit_inline
 def leader_velocity(lv, lpsi, lth):  # type: ignore[no-untyped-def]
     """Inertial velocity (m/s) of a leader state with speed lv, course lpsi, pitch lth."""
-    cth = math.cos(lth)
-    return lv * cth * math.cos(lpsi), lv * cth * math.sin(lpsi), lv * math.sin(lth)
+    sth, cth = sincos(lth)
+    spsi, cpsi = sincos(lpsi)
+    return lv * cth * cpsi, lv * cth * spsi, lv * sth
 
 
 @jit
@@ -38,20 +40,31 @@ def velocity_command(ux, uy, uz, lvx, lvy, lvz, lpsi, lv,  # type: ignore[no-unt
     vertical corrections within ±CROSS·v_r and ±VERT·v_r, which keeps V_d from pointing
     backwards. Returns the commands and the saturated correction.
     """
-    return velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, math.cos(lpsi), math.sin(lpsi), lv,
-                               v, psi, eta_v, p, i)
+    sh, ch = sincos(lpsi)
+    return velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, eta_v, p, i)
 
 
 @jit_inline
 def velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv,  # type: ignore[no-untyped-def]
                         v, psi, eta_v, p, i):
     """`velocity_command` with the leader heading given as ch = cos ψ_r, sh = sin ψ_r."""
+    return velocity_command_scalar(
+        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, eta_v,
+        p[L.ALONG_MIN, i], p[L.ALONG_MAX, i], p[L.CROSS, i], p[L.VERT, i],
+        p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i])
+
+
+@jit_inline
+def velocity_command_scalar(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyped-def]
+                            lv, v, psi, eta_v, along_min, along_max, cross_max, vert_max,
+                            v_min, v_max, pitch_max, k_v):
+    """`velocity_command_cs` with the limits as scalars (the rows ALONG_MIN … K_V of P)."""
     along = ux * ch + uy * sh
     cross = -ux * sh + uy * ch
-    along = min(max(along, (p[L.ALONG_MIN, i] - 1.0) * lv), (p[L.ALONG_MAX, i] - 1.0) * lv)
-    cmax = p[L.CROSS, i] * lv
+    along = min(max(along, (along_min - 1.0) * lv), (along_max - 1.0) * lv)
+    cmax = cross_max * lv
     cross = min(max(cross, -cmax), cmax)
-    vmax = p[L.VERT, i] * lv
+    vmax = vert_max * lv
     uz = min(max(uz, -vmax), vmax)
     ux = along * ch - cross * sh
     uy = along * sh + cross * ch
@@ -59,12 +72,11 @@ def velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv,  # type: ignore[n
     vy = lvy + uy
     vz = lvz + uz
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-    v_d = min(max(speed, p[L.V_MIN, i]), p[L.V_MAX, i])
-    psi_d = math.atan2(vy, vx)
-    th_d = math.asin(min(max(vz / max(speed, 1e-9), -1.0), 1.0))
-    pmax = p[L.PITCH_MAX, i]
-    th_d = min(max(th_d, -pmax), pmax)
-    v_cmd = v + p[L.K_V, i] / eta_v * (v_d - v)
+    v_d = min(max(speed, v_min), v_max)
+    psi_d = atan2(vy, vx)
+    th_d = asin(min(max(vz / max(speed, 1e-9), -1.0), 1.0))
+    th_d = min(max(th_d, -pitch_max), pitch_max)
+    v_cmd = v + k_v / eta_v * (v_d - v)
     psi_cmd = psi + wrap(psi_d - psi)
     return v_cmd, psi_cmd, th_d
 
@@ -119,11 +131,12 @@ def control(kind, w, zeta, zeta_dot, leader, v, psi, th,  # type: ignore[no-unty
                                p, i, e, phi, out)
     lv = leader[3]
     lvx, lvy, lvz = leader_velocity(lv, leader[4], leader[5])
+    sh, ch = sincos(leader[4])
     v_cmd, psi_cmd, th_cmd, s, drive, e[0], e[1], e[2], out[0], out[1], out[2] = \
         control_position(kind, w[0], w[1], w[2], zeta[0], zeta[1], zeta[2],
                          zeta_dot[0], zeta_dot[1], zeta_dot[2], lvx, lvy, lvz,
-                         math.cos(leader[4]), math.sin(leader[4]), lv, v, psi,
-                         psi_hat, ca[:, :, None], 0, centres, widths, p, i, phi)
+                         ch, sh, lv, v, psi, psi_hat, ca[:, :, None], 0, centres, widths, p, i,
+                         phi)
     return v_cmd, psi_cmd, th_cmd, s, drive
 
 
@@ -162,13 +175,10 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
             o0 += ca[j, 0, col] * phi[j]
             o1 += ca[j, 1, col] * phi[j]
             o2 += ca[j, 2, col] * phi[j]
-    ux = -nu0 * (gain * e0 + 0.5 * o0)
-    uy = -nu1 * (gain * e1 + 0.5 * o1)
-    uz = -nu2 * (gain * e2 + 0.5 * o2)
-    if kind != L.NO_PPC:
-        ux += w0 * zd0 / z0
-        uy += w1 * zd1 / z1
-        uz += w2 * zd2 / z2
+    ppc = kind != L.NO_PPC
+    ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
+    uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
+    uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
     v_cmd, psi_cmd, th_cmd = velocity_command_cs(
         ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, p[L.ETA_NOM, i], p, i
     )
@@ -176,17 +186,44 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
 
 
 @jit_inline
+def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):  # type: ignore[no-untyped-def]
+    """UᵀU (m²/s²), U = commanded velocity (v*, ψ*, θ*) minus the leader velocity used."""
+    sth, cth = sincos(th_cmd)
+    spsi, cpsi = sincos(psi_cmd)
+    ux = v_cmd * cth * cpsi - lvx
+    uy = v_cmd * cth * spsi - lvy
+    uz = v_cmd * sth - lvz
+    return ux * ux + uy * uy + uz * uz
+
+
+@jit_inline
+def correction(e, nu, gain, o, w, zd, z, ppc):  # type: ignore[no-untyped-def]
+    """One axis of U_p: −ν (gain·e + ½(χ̂_aᵀφ)) plus, with PPC, the feed-forward ω ζ̇/ζ."""
+    u = -nu * (gain * e + 0.5 * o)
+    return u + w * zd / z if ppc else u
+
+
+@jit_inline
 def actuator_limits(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: ignore[no-untyped-def]
                     rate_limited, p, i, dt):
     """Actuator saturation, then (when rate_limited, i.e. after the first step) rate limits
     relative to the previous command (prev_*)."""
-    v_cmd = min(max(v_cmd, p[L.CMD_V_MIN, i]), p[L.CMD_V_MAX, i])
-    th_cmd = min(max(th_cmd, -p[L.CMD_PITCH_MAX, i]), p[L.CMD_PITCH_MAX, i])
+    return limits_scalar(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th, rate_limited,
+                         p[L.CMD_V_MIN, i], p[L.CMD_V_MAX, i], p[L.CMD_PITCH_MAX, i],
+                         p[L.RATE_V, i], p[L.RATE_PSI, i], p[L.RATE_TH, i], dt)
+
+
+@jit_inline
+def limits_scalar(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: ignore[no-untyped-def]
+                  rate_limited, v_lo, v_hi, pitch_max, rate_v, rate_psi, rate_th, dt):
+    """`actuator_limits` with the limits as scalars (rows CMD_V_MIN … RATE_TH of P)."""
+    v_cmd = min(max(v_cmd, v_lo), v_hi)
+    th_cmd = min(max(th_cmd, -pitch_max), pitch_max)
     if rate_limited:
-        lim = p[L.RATE_V, i] * dt
+        lim = rate_v * dt
         v_cmd = prev_v + min(max(v_cmd - prev_v, -lim), lim)
-        lim = p[L.RATE_PSI, i] * dt
+        lim = rate_psi * dt
         psi_cmd = prev_psi + min(max(wrap(psi_cmd - prev_psi), -lim), lim)
-        lim = p[L.RATE_TH, i] * dt
+        lim = rate_th * dt
         th_cmd = prev_th + min(max(th_cmd - prev_th, -lim), lim)
     return v_cmd, psi_cmd, th_cmd

@@ -9,6 +9,7 @@ import math
 
 from ppcrl.core import layout as L
 from ppcrl.core.jit import jit
+from ppcrl.core.libm import sin
 
 
 @jit
@@ -21,10 +22,10 @@ def additive(p, i, t):  # type: ignore[no-untyped-def]
         j0 = 3 * 0 + m
         j1 = 3 * 1 + m
         j2 = 3 * 2 + m
-        out0 += p[L.DIST_A + j0, i] * math.sin(
+        out0 += p[L.DIST_A + j0, i] * sin(
             2.0 * math.pi * p[L.DIST_F + j0, i] * t + p[L.DIST_PH + j0, i])
-        out1 += p[L.DIST_A + j1, i] * math.sin(
+        out1 += p[L.DIST_A + j1, i] * sin(
             2.0 * math.pi * p[L.DIST_F + j1, i] * t + p[L.DIST_PH + j1, i])
-        out2 += p[L.DIST_A + j2, i] * math.sin(
+        out2 += p[L.DIST_A + j2, i] * sin(
             2.0 * math.pi * p[L.DIST_F + j2, i] * t + p[L.DIST_PH + j2, i])
     return out0, out1, out2

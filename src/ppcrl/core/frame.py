@@ -7,12 +7,12 @@ Headings are kept unwrapped in the state; every difference of angles goes throug
 
 import math
 
-from ppcrl.core.jit import jit
+from ppcrl.core.jit import jit_inline
 
 TWO_PI = 2.0 * math.pi
 
 
-@jit
+@jit_inline
 def wrap(a: float) -> float:
     """Wrap an angle (rad) to [-π, π)."""
     return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)

@@ -5,22 +5,21 @@ With q = ω/ζ the transformed error is e = ln((ζ+ω)/(ζ−ω)) = 2 artanh(q),
 ė = Γ + ν ω̇ with ν = 2ζ/(ζ² − ω²) and Γ = −2ω ζ̇/(ζ² − ω²) (the printed Γ lost its minus).
 """
 
-import math
-
-from ppcrl.core.jit import jit
+from ppcrl.core.jit import jit_inline
+from ppcrl.core.libm import exp, log
 
 #: |q| is clipped to 1 − Q_EDGE so that e and ν stay finite at and beyond the funnel edge.
 Q_EDGE = 1e-9
 
 
-@jit
+@jit_inline
 def funnel(t: float, mu0: float, mu_inf: float, rho: float) -> tuple[float, float]:
     """Funnel radius ζ (m) and its rate ζ̇ (m/s) at time t (s), eq. (7)."""
-    d = (mu0 - mu_inf) * math.exp(-rho * t)
+    d = (mu0 - mu_inf) * exp(-rho * t)
     return d + mu_inf, -rho * d
 
 
-@jit
+@jit_inline
 def transform(omega: float, zeta: float) -> tuple[float, float, float]:
     """Transformed error e, gain ν = ∂e/∂ω (1/m) and raw ratio q = ω/ζ, eq. (8).
 
@@ -29,12 +28,12 @@ def transform(omega: float, zeta: float) -> tuple[float, float, float]:
     """
     q = omega / zeta
     qc = min(max(q, -1.0 + Q_EDGE), 1.0 - Q_EDGE)
-    e = math.log((1.0 + qc) / (1.0 - qc))
+    e = log((1.0 + qc) / (1.0 - qc))
     nu = 2.0 / (zeta * (1.0 - qc * qc))
     return e, nu, q
 
 
-@jit
+@jit_inline
 def gamma(omega: float, zeta: float, zeta_dot: float) -> float:
     """Γ = −2 ω ζ̇ / (ζ² − ω²) (1/s), the funnel's own contribution to ė, eq. (9)."""
     qc = min(max(omega / zeta, -1.0 + Q_EDGE), 1.0 - Q_EDGE)

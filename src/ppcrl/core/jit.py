@@ -10,11 +10,13 @@ from numba import njit
 #: divergence check) instead of raising, which keeps branches out of the inner loop.
 jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 
-#: The same without reference counting (Numba's `_nrt=False`): for functions that take
-#: arrays, allocate none, and sit in the kernel's inner loop, where each call would
-#: otherwise pay two atomic operations per array argument (on counters shared by all threads).
+#: The same without reference counting (Numba's `_nrt=False`) and always inlined into the
+#: caller (LLVM alwaysinline): for functions that allocate nothing and sit in a kernel's
+#: inner loop. Inlined scalar callees are what lets LLVM vectorize the tile kernel's lane
+#: loops; without reference counting, array arguments cost no atomic operations (on
+#: counters shared by all threads).
 jit_inline = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
-                  _nrt=False)
+                  _nrt=False, forceinline=True)
 
 
 def _install_core_cache_stamp() -> None:

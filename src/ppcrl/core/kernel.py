@@ -34,8 +34,11 @@ from ppcrl.core.controller import (
     control_literal,
     control_position,
     leader_velocity,
+    velocity_error_sq,
 )
 from ppcrl.core.disturbance import additive
+from ppcrl.core.funnel import transform
+from ppcrl.core.libm import exp, log, sin, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rng import normal, uniform
 
@@ -85,7 +88,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                     for ax in range(3):
                         w = RP[L.WIND + ax, r] + GUST[ax, r]
                         if WITH_FAULTS and RP[L.GUST_A + ax, r] != 0.0:
-                            w += RP[L.GUST_A + ax, r] * math.sin(
+                            w += RP[L.GUST_A + ax, r] * sin(
                                 2.0 * math.pi * RP[L.GUST_F, r] * th_)
                         RW[3 * h + ax, r] = w
                 if log_every > 0 and k % log_every == 0:
@@ -94,7 +97,9 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 first = RIP[L.R_FIRST, r]
                 last = first + RIP[L.R_COUNT, r]
                 if sep_exact and k % sep_every == 0:
-                    best = RACC[L.R_SEP_MIN, r]
+                    # min of squared distances, one square root (sqrt is monotonic and
+                    # correctly rounded: exactly the minimum distance)
+                    best2 = math.inf
                     for a in range(first, last):
                         if ALIVE[a] != 1.0 or t >= P[L.LOST_AT, a]:
                             continue
@@ -104,24 +109,24 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                             dx = S[0, a] - S[0, b]
                             dy = S[1, a] - S[1, b]
                             dz = S[2, a] - S[2, b]
-                            d = math.sqrt(dx * dx + dy * dy + dz * dz)
-                            best = min(best, d)
-                    RACC[L.R_SEP_MIN, r] = best
+                            best2 = min(best2, dx * dx + dy * dy + dz * dz)
+                    RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
                 # values every follower of the run computes identically from the same inputs
                 rc = r - g0
                 lvx, lvy, lvz = leader_velocity(LS[3, r], LS[4, r], LS[5, r])
                 RC[C_LVX, rc] = lvx
                 RC[C_LVY, rc] = lvy
                 RC[C_LVZ, rc] = lvz
-                RC[C_CH, rc] = math.cos(LS[4, r])
-                RC[C_SH, rc] = math.sin(LS[4, r])
+                sh, ch = sincos(LS[4, r])
+                RC[C_CH, rc] = ch
+                RC[C_SH, rc] = sh
                 if last > first:
                     rho = P[L.RHO, first]
                     b = P[L.GAIN_B, first]
                     RC[C_RHO, rc] = rho
-                    RC[C_EX, rc] = math.exp(-rho * t)
+                    RC[C_EX, rc] = exp(-rho * t)
                     RC[C_B, rc] = b
-                    RC[C_DECAY, rc] = math.exp(-b * dt)
+                    RC[C_DECAY, rc] = exp(-b * dt)
             # ---- (2) per agent
             for i in range(a_lo, a_hi):
                 r = IP[L.RUN, i]
@@ -152,10 +157,11 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 l5 = PKT[5, i]
                 if WITH_FAULTS and IP[L.EXTRAP, i] == 1:
                     age = t - PKT[6, i]
-                    cth = math.cos(l5)
-                    l0 += age * l3 * cth * math.cos(l4)
-                    l1 += age * l3 * cth * math.sin(l4)
-                    l2 += age * l3 * math.sin(l5)
+                    sth, cth = sincos(l5)
+                    spsi, cpsi = sincos(l4)
+                    l0 += age * l3 * cth * cpsi
+                    l1 += age * l3 * cth * spsi
+                    l2 += age * l3 * sth
                 # leader velocity and heading: the run's values when the packet is current
                 if l3 == LS[3, r] and l4 == LS[4, r] and l5 == LS[5, r]:
                     lvx = RC[C_LVX, rc]
@@ -165,8 +171,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                     sh = RC[C_SH, rc]
                 else:
                     lvx, lvy, lvz = leader_velocity(l3, l4, l5)
-                    ch = math.cos(l4)
-                    sh = math.sin(l4)
+                    sh, ch = sincos(l4)
                 # measurement of own position
                 x = S[0, i]
                 y = S[1, i]
@@ -176,7 +181,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 mz = z
                 if WITH_FAULTS and IP[L.MEAS_ON, i] == 1:
                     if P[L.DRIFT_SD, i] > 0.0:
-                        dec = math.exp(-dt / P[L.DRIFT_TAU, i])
+                        dec = exp(-dt / P[L.DRIFT_TAU, i])
                         sd = P[L.DRIFT_SD, i] * math.sqrt(1.0 - dec * dec)
                         for ax in range(3):
                             DRIFT[ax, i] = DRIFT[ax, i] * dec + sd * normal(key, k, 10 + ax)
@@ -203,7 +208,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 # funnel (7)
                 rho = P[L.RHO, i]
                 mu_inf = P[L.MU_INF, i]
-                ex = RC[C_EX, rc] if rho == RC[C_RHO, rc] else math.exp(-rho * t)
+                ex = RC[C_EX, rc] if rho == RC[C_RHO, rc] else exp(-rho * t)
                 dmu = (P[L.MU0, i] - mu_inf) * ex
                 z0 = dmu + mu_inf
                 zd0 = -rho * dmu
@@ -252,11 +257,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 CMD[1, i] = psi_cmd
                 CMD[2, i] = th_cmd
                 # U: commanded velocity minus the leader velocity the controller used (m/s)
-                cc_ = math.cos(th_cmd)
-                ux = v_cmd * cc_ * math.cos(psi_cmd) - lvx
-                uy = v_cmd * cc_ * math.sin(psi_cmd) - lvy
-                uz = v_cmd * math.sin(th_cmd) - lvz
-                uu = ux * ux + uy * uy + uz * uz
+                uu = velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz)
                 vcost = e0 * e0 + e1 * e1 + e2 * e2 + uu
                 # metrics on the true error (e reused when the measured error is the true one)
                 rmax = ACC[L.A_MAX_RATIO, i]
@@ -281,8 +282,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                     if wt == wm and kind != L.NO_PPC:
                         et = em
                     else:
-                        qc = min(max(q, -1.0 + 1e-9), 1.0 - 1e-9)
-                        et = math.log((1.0 + qc) / (1.0 - qc))
+                        et, _, _ = transform(wt, zz)
                     aq = abs(q)
                     w2s += wt * wt
                     was += abs(wt)
@@ -361,7 +361,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 # learning laws (21), (23) and adaptive law (28), φ held over the step
                 learn_step_at(phi, s, CA, CC, i, P[L.K_A, i], P[L.K_C, i], dt)
                 b = P[L.GAIN_B, i]
-                decay = RC[C_DECAY, rc] if b == RC[C_B, rc] else math.exp(-b * dt)
+                decay = RC[C_DECAY, rc] if b == RC[C_B, rc] else exp(-b * dt)
                 PH[i] = adaptive_step(PH[i], drive, b, dt, decay)
                 # plant (1)-(2) by RK4 with the command held
                 d0x = RW[0, r]
@@ -427,7 +427,7 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 LS[5, r] = nth
                 tau = RP[L.TURB_TAU, r]
                 if WITH_FAULTS and tau > 0.0:
-                    dec = math.exp(-dt / tau)
+                    dec = exp(-dt / tau)
                     for ax in range(3):
                         sd = RP[L.TURB_SD + ax, r] * math.sqrt(1.0 - dec * dec)
                         GUST[ax, r] = GUST[ax, r] * dec + sd * normal(RIP[L.R_KEY, r], k, 30 + ax)

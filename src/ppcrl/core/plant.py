@@ -11,27 +11,27 @@ Both are integrated by classical RK4 over one step dt with the command held (zer
 hold); the disturbance is sampled at t, t + dt/2 and t + dt.
 """
 
-import math
-
 from ppcrl.core.frame import wrap
-from ppcrl.core.jit import jit
+from ppcrl.core.jit import jit_inline
+from ppcrl.core.libm import sincos
 
 
-@jit
+@jit_inline
 def follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et):  # type: ignore[no-untyped-def]
     """(ẋ, ẏ, ż, v̇, ψ̇, θ̇) without disturbance for command (vc, pc, tc) and rates η."""
-    cth = math.cos(th)
+    sth, cth = sincos(th)
+    spsi, cpsi = sincos(psi)
     return (
-        v * math.cos(psi) * cth,
-        v * math.sin(psi) * cth,
-        v * math.sin(th),
+        v * cpsi * cth,
+        v * spsi * cth,
+        v * sth,
         ev * (vc - v),
         ep * wrap(pc - psi),
         et * (tc - th),
     )
 
 
-@jit
+@jit_inline
 def follower_rk4(x, y, z, v, psi, th, vc, pc, tc, ev, ep, et, dt,  # type: ignore[no-untyped-def]
                  d0x, d0y, d0z, dmx, dmy, dmz, d1x, d1y, d1z):
     """One RK4 step of (1)–(2); d0, dm, d1 are the disturbance at t, t + dt/2, t + dt."""
@@ -54,21 +54,22 @@ def follower_rk4(x, y, z, v, psi, th, vc, pc, tc, ev, ep, et, dt,  # type: ignor
     )
 
 
-@jit
+@jit_inline
 def leader_rhs(v, psi, th, v_tgt, rate, th_tgt, kv, kth):  # type: ignore[no-untyped-def]
     """(ṙ_x, ṙ_y, ṙ_z, v̇_r, ψ̇_r, θ̇_r) of the virtual leader, eq. (3)."""
-    cth = math.cos(th)
+    sth, cth = sincos(th)
+    spsi, cpsi = sincos(psi)
     return (
-        v * cth * math.cos(psi),
-        v * cth * math.sin(psi),
-        v * math.sin(th),
+        v * cth * cpsi,
+        v * cth * spsi,
+        v * sth,
         kv * (v_tgt - v),
         rate,
         kth * (th_tgt - th),
     )
 
 
-@jit
+@jit_inline
 def leader_rk4(x, y, z, v, psi, th, v_tgt, rate, th_tgt, kv, kth, dt):  # type: ignore[no-untyped-def]
     """One RK4 step of the leader with its segment targets held."""
     h = 0.5 * dt

@@ -1,10 +1,9 @@
 """Gaussian radial basis (Appendix A): φ_j(e) = exp(−‖e − c_j‖² / (2 b_j²))."""
 
-import math
-
 import numpy as np
 
 from ppcrl.core.jit import jit, jit_inline
+from ppcrl.core.libm import exp
 
 
 @jit
@@ -16,10 +15,24 @@ def basis(e: np.ndarray, centres: np.ndarray, widths: np.ndarray, out: np.ndarra
         for k in range(e.shape[0]):
             dk = e[k] - centres[j, k]
             d2 += dk * dk
-        p = math.exp(-d2 / (2.0 * widths[j] * widths[j]))
+        p = exp(-d2 / (2.0 * widths[j] * widths[j]))
         out[j] = p
         s += p * p
     return s
+
+
+@jit_inline
+def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float,
+          width: float) -> float:
+    """φ_j for d = 3: one node with centre (c0, c1, c2) and width b_j."""
+    d2 = 0.0
+    dk = e0 - c0
+    d2 += dk * dk
+    dk = e1 - c1
+    d2 += dk * dk
+    dk = e2 - c2
+    d2 += dk * dk
+    return exp(-d2 / (2.0 * width * width))
 
 
 @jit_inline
@@ -28,14 +41,7 @@ def basis3(e0: float, e1: float, e2: float, centres: np.ndarray, widths: np.ndar
     """`basis` for d = 3 with e given as scalars (the same sums in the same order)."""
     s = 0.0
     for j in range(centres.shape[0]):
-        d2 = 0.0
-        dk = e0 - centres[j, 0]
-        d2 += dk * dk
-        dk = e1 - centres[j, 1]
-        d2 += dk * dk
-        dk = e2 - centres[j, 2]
-        d2 += dk * dk
-        p = math.exp(-d2 / (2.0 * widths[j] * widths[j]))
+        p = node3(e0, e1, e2, centres[j, 0], centres[j, 1], centres[j, 2], widths[j])
         out[j] = p
         s += p * p
     return s

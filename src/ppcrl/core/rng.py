@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from ppcrl.core.jit import jit
+from ppcrl.core.libm import cos, log
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -36,4 +37,4 @@ def normal(key: int, counter: int, stream: int) -> float:
     """A standard normal draw (Box–Muller) determined by (key, counter, stream)."""
     u1 = uniform(key, counter, 2 * stream)
     u2 = uniform(key, counter, 2 * stream + 1)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+    return math.sqrt(-2.0 * log(u1)) * cos(2.0 * math.pi * u2)

@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from ppcrl.core import layout as L
 from ppcrl.core.kernel import kernel_for, run_groups
+from ppcrl.core.tile import tiles_for
 from ppcrl.engine.batch import Batch
 
 SEP_EXACT_MAX = 64
@@ -122,6 +123,23 @@ def choose_kernel(batch: Batch):  # type: ignore[no-untyped-def]
     return kernel_for(has_faults(batch), literal)
 
 
+def tiles_apply(batch: Batch) -> bool:
+    """Whether the vectorized tile kernel may advance the batch (no faults, no literal law)."""
+    return not has_faults(batch) and not bool((batch.params[1][L.KIND] == L.LITERAL).any())
+
+
+def _advance(kernel, tiles: bool, args: tuple, groups: np.ndarray) -> None:  # type: ignore[no-untyped-def]
+    """Advance `groups` over the chunk in args: by the tile kernel where it applies, the rest
+    (refused groups, and each group from the step after a run diverged) by `kernel`."""
+    if not tiles:
+        kernel(*args, groups)
+        return
+    resume = tiles_for(args[8][5].shape[0])(*args, groups)
+    k1 = args[1]
+    for g in np.flatnonzero(resume < k1):
+        kernel(int(resume[g]), *args[1:], groups[g:g + 2])
+
+
 def worker_count(n_agents: int, parallel: bool | None = None) -> int:
     """Threads for a batch: one for small batches, every available core for large ones."""
     try:
@@ -150,12 +168,14 @@ def _split(groups: np.ndarray, RIP: np.ndarray, parts: int) -> list[np.ndarray]:
 
 
 def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
-              parallel: bool | None = None, progress=None) -> RawOutput:  # type: ignore[no-untyped-def]
+              parallel: bool | None = None, progress=None,  # type: ignore[no-untyped-def]
+              use_tiles: bool = True) -> RawOutput:
     """Advance a freshly built batch over its whole horizon (the batch's state is updated).
 
     parallel: None picks threads for large batches, True/False forces them on/off; results
     are the same bits either way. progress: optional callable(steps_done, steps_total)
-    called between chunks.
+    called between chunks. use_tiles: False keeps the vectorized tile kernel out (the
+    general kernel alone; same bits, slower).
     """
     n, dt = batch.steps, batch.dt
     pad_batch(batch)
@@ -171,6 +191,7 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
     exact = max_m <= SEP_EXACT_MAX
     steady_from = int(np.ceil((1.0 - batch.runs[0].scenario.sim.steady_fraction) * n))
     kernel = choose_kernel(batch)
+    tiles = use_tiles and tiles_apply(batch)
     workers = worker_count(batch.n_agents, parallel)
     target = max(1, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
     groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
@@ -187,11 +208,11 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
             args = (k, k1, n, dt, steady_from, log_every, separation_every, exact,
                     batch.params, batch.state, batch.acc, (log, llog))
             if pool is None:
-                kernel(*args, groups)
+                _advance(kernel, tiles, args, groups)
             else:
-                # the kernel releases the GIL; pieces hold disjoint runs, so threads never
+                # the kernels release the GIL; pieces hold disjoint runs, so threads never
                 # touch the same run or agent and the result does not depend on them
-                list(pool.map(lambda g, a=args: kernel(*a, g), pieces))
+                list(pool.map(lambda g, a=args: _advance(kernel, tiles, a, g), pieces))
             k = k1
             if progress is not None:
                 progress(min(k, n), n)

@@ -1,0 +1,619 @@
+"""The vectorized closed loop for fault-free batches: agents in tiles of `T` lanes.
+
+`advance_tiles` advances the same closed loop as `ppcrl.core.kernel` and gives the same
+bits, for the groups it accepts: no sensor, link, disturbance or gust faults and no
+literal law in the batch (the driver checks that), no run already diverged, no follower
+lost before the end of the chunk. It returns, per group, the step from which the general
+kernel must continue: k1 when the tile kernel did the whole chunk, k0 when it refused the
+group, k + 1 when a run turned non-finite at step k (the state is then exactly the
+general kernel's after step k, so the hand-over changes nothing).
+
+Why it is fast. A group's agents are copied into one flat buffer laid out as
+[tile][row][lane] with a compile-time lane count `T`: quantity `R` of lane l of the tile
+at base b is `buf[b + R*T + l]`. Every loop over lanes then touches one array at constant
+distances of whole rows, so LLVM proves the lanes independent and vectorizes the loop
+(AVX2/AVX-512), and every function it calls is scalar, branch-free and force-inlined —
+including the elementary functions, which come from `ppcrl.core.libm` on every path. The
+per-node quantities (φ_j and the actor and critic weights of node j) form one block of
+rows per node, so the loops over a node's lanes address that block at constant offsets.
+
+The per-agent step is cut into a few lane loops (transforms; one loop per RBF node for φ,
+‖φ‖² and the actor output; command, limits and metrics; integration; learning sums,
+increments and updates), each applying the core's scalar functions in the core's order.
+"""
+
+import math
+import types
+
+import numpy as np
+from numba import njit
+
+from ppcrl.core import layout as L
+from ppcrl.core.actor_critic import _learn_delta, adaptive_step
+from ppcrl.core.controller import (
+    correction,
+    leader_velocity,
+    limits_scalar,
+    velocity_command_scalar,
+    velocity_error_sq,
+)
+from ppcrl.core.funnel import transform
+from ppcrl.core.libm import exp, sincos
+from ppcrl.core.plant import follower_rk4, leader_rk4
+from ppcrl.core.rbf import node3
+
+#: lanes per tile (a compile-time constant: it is what makes row distances known)
+T = 64
+
+#: RBF node count the functions below are compiled for; `tiles_for` sets it per variant
+#: (a compile-time constant, so that the loops over nodes unroll inside the lane loops)
+NN = 7
+
+#: the lane loops and copies: compiled apart, allocate nothing, no reference counting
+_lanes = njit(cache=True, nogil=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
+_kernel = njit(cache=True, nogil=True, error_model="numpy")
+
+# ---- rows of a tile (per lane) ----
+X, Y, Z, V, PSI, TH = range(6)  # follower state
+VC, PC, TC = 6, 7, 8  # previous / current command (v*, ψ*, θ*)
+PH = 9  # Ψ̂
+OFF = 10  # 3 rows
+MU0 = 13  # 3 rows
+MU_INF, RHO = 16, 17
+ETA = 18  # 3 rows, true rates
+ETA_V = 21  # nominal speed rate known to the controller
+GC, A2, GB, KA, KC, KV = 22, 23, 24, 25, 26, 27  # c, 2a², b, k_a, k_c, k_v
+VMIN, VMAX, PMAX, AMIN, AMAX, CRS, VRT = 28, 29, 30, 31, 32, 33, 34
+CVMIN, CVMAX, CPMAX, RV, RPSI, RTH = 35, 36, 37, 38, 39, 40
+PPC, RL, DECAY = 41, 42, 43  # kind ≠ NO_PPC, kind ≠ NO_RL (1.0/0.0), e^(−b dt)
+LEAD = 44  # leader packet (x, y, z, v, ψ, θ), 6 rows
+LVX, LVY, LVZ, CH, SH = 50, 51, 52, 53, 54  # leader velocity, cos/sin of its course
+WIND = 55  # 3 rows, wind of the run (m/s)
+W = 58  # 3 rows, position error ω
+ZE = 61  # 3 rows, funnel ζ
+ZD = 64  # 3 rows, ζ̇
+E = 67  # 3 rows, transformed error the controller uses
+ET = 70  # 3 rows, transformed error of the true ω (for the metrics)
+NU = 73  # 3 rows, ν
+SS = 76  # s = ‖φ‖²
+O = 77  # 3 rows, actor output χ̂_aᵀφ (0 for NO_RL)
+UU, VCOST, DRIVE, FIN = 80, 81, 82, 83
+EC, EA, INV = 84, 85, 86  # learning: e^(−k_c s dt), e^(−k_a s dt), 1/‖φ‖
+SA = 87  # 3 rows, uᵀχ̂_a sums
+SC = 90  # 3 rows, uᵀχ̂_c sums
+DA = 93  # 3 rows, actor increments
+DC = 96  # 3 rows, critic increments
+ACC = 99  # NACC rows, the accumulators (same order as layout's ACC)
+NODES = ACC + L.NACC  # then one block of NB rows per RBF node:
+NB = 11  # φ_j, actor weights (3), critic weights (3), centre (3), width (copied per lane)
+
+
+# ---- rows of a run tile (one lane per run)
+R_LS = 0  # leader state, 6 rows
+R_VT, R_RATE, R_THT, R_KV, R_KTH = 6, 7, 8, 9, 10  # segment targets, hold rates
+R_LV = 11  # leader velocity (3 rows), cos and sin of its course: same order as LVX … SH
+NRR = 16
+
+
+def rows(nodes: int) -> int:
+    """Rows of one tile for an RBF of `nodes` nodes."""
+    return NODES + NB * nodes
+
+
+def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # type: ignore[no-untyped-def]
+                  params, state, acc, logs, groups):
+    """Advance steps k0 … k1−1 of each group; returns the resume step per group (see module)."""
+    P, IP, RP, RIP, SEG, centres, widths = params
+    S, CA, CC, PH_, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW = state
+    ACC_, RACC = acc
+    LOG, LLOG = logs
+    Dl = LH.shape[0]
+    nodes = centres.shape[0]
+    nrow = NODES + NB * NN
+    ngroups = groups.shape[0] - 1
+    resume = np.empty(ngroups, dtype=np.int64)
+    if nodes != NN or centres.shape[1] != 3:
+        resume[:] = k0
+        return resume
+    t_last = (k1 - 1) * dt
+    for g in range(ngroups):
+        g0 = groups[g]
+        g1 = groups[g + 1]
+        a_lo = RIP[L.R_FIRST, g0]
+        a_hi = RIP[L.R_FIRST, g1 - 1] + RIP[L.R_COUNT, g1 - 1]
+        resume[g] = k1
+        ok = True
+        for r in range(g0, g1):
+            if RACC[L.R_DIV_STEP, r] >= 0:
+                ok = False
+        for i in range(a_lo, a_hi):
+            if ALIVE[i] != 1.0 or t_last >= P[L.LOST_AT, i] or IP[L.KIND, i] == L.LITERAL:
+                ok = False
+        if not ok:
+            resume[g] = k0
+            continue
+        m = a_hi - a_lo
+        ntile = (m + T - 1) // T
+        buf = np.zeros(ntile * nrow * T)
+        _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,
+                widths, dt)
+        # the group's leaders, one lane per run, and each agent's lane position
+        nr = g1 - g0
+        nrt = (nr + T - 1) // T
+        rbuf = np.zeros(nrt * NRR * T)
+        for r in range(g0, g1):
+            q = _lane(r - g0, NRR)
+            for c in range(6):
+                rbuf[q + (R_LS + c) * T] = LS[c, r]
+            rbuf[q + R_KV * T] = RP[L.LEAD_KV, r]
+            rbuf[q + R_KTH * T] = RP[L.LEAD_KTH, r]
+        pos = np.empty(m, dtype=np.int64)
+        rpos = np.empty(m, dtype=np.int64)
+        for li in range(m):
+            pos[li] = _lane(li, nrow)
+            rpos[li] = _lane(IP[L.RUN, a_lo + li] - g0, NRR)
+        k_done = k1 - 1
+        for k in range(k0, k1):
+            t = k * dt
+            logging = log_every > 0 and k % log_every == 0
+            # ---- (1) per run: leader history and log, exact separation, leader targets
+            for r in range(g0, g1):
+                q = _lane(r - g0, NRR)
+                for c in range(6):
+                    LH[k % Dl, c, r] = rbuf[q + (R_LS + c) * T]
+                if logging:
+                    for c in range(6):
+                        LLOG[k // log_every, c, r] = rbuf[q + (R_LS + c) * T]
+                first = RIP[L.R_FIRST, r] - a_lo
+                last = first + RIP[L.R_COUNT, r]
+                if sep_exact and k % sep_every == 0:
+                    # min of squared distances, one square root: sqrt is monotonic and
+                    # correctly rounded, so this is the minimum of the distances exactly
+                    best2 = math.inf
+                    for a in range(first, last):
+                        pa = pos[a]
+                        for b in range(a + 1, last):
+                            pb = pos[b]
+                            dx = buf[pa + X * T] - buf[pb + X * T]
+                            dy = buf[pa + Y * T] - buf[pb + Y * T]
+                            dz = buf[pa + Z * T] - buf[pb + Z * T]
+                            best2 = min(best2, dx * dx + dy * dy + dz * dz)
+                    RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
+                seg = 0
+                for sidx in range(RIP[L.R_NSEG, r]):
+                    if SEG[sidx, L.SEG_START, r] <= t + 1e-9:
+                        seg = sidx
+                rbuf[q + R_VT * T] = SEG[seg, L.SEG_SPEED, r]
+                rbuf[q + R_RATE * T] = SEG[seg, L.SEG_RATE, r]
+                rbuf[q + R_THT * T] = SEG[seg, L.SEG_PITCH, r]
+            for rt in range(nrt):
+                _leader_velocity(rbuf, rt * NRR * T)
+            # the leader packet of each agent: its run's lane, copied
+            for li in range(m):
+                pa = pos[li]
+                q = rpos[li]
+                for c in range(6):
+                    buf[pa + (LEAD + c) * T] = rbuf[q + (R_LS + c) * T]
+                for c in range(5):
+                    buf[pa + (LVX + c) * T] = rbuf[q + (R_LV + c) * T]
+            # ---- (2) per tile of agents
+            for tl in range(ntile):
+                b0 = tl * nrow * T
+                _control(buf, b0, t, k, k > 0, k >= steady_from, dt)
+                if logging:
+                    _log(buf, b0, min(T, m - tl * T), nodes, LOG, k // log_every, a_lo + tl * T)
+                if k < n:
+                    _integrate(buf, b0, dt)
+            if k >= n:
+                continue
+            # ---- (3) per run: divergence, leader step
+            diverged = False
+            for li in range(m):
+                if not math.isfinite(buf[pos[li] + FIN * T]):
+                    r = IP[L.RUN, a_lo + li]
+                    ALIVE[a_lo + li] = -1.0
+                    RACC[L.R_DIV_STEP, r] = k + 1
+                    diverged = True
+            for rt in range(nrt):
+                _leader_step(rbuf, rt * NRR * T, dt)
+            if diverged:
+                resume[g] = k + 1
+                k_done = k
+                break
+        for r in range(g0, g1):
+            q = _lane(r - g0, NRR)
+            for c in range(6):
+                LS[c, r] = rbuf[q + (R_LS + c) * T]
+        _scatter(buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt)
+    return resume
+
+
+def _leader_velocity(rbuf, b):  # type: ignore[no-untyped-def]
+    """One lane loop over runs: leader velocity and the cos/sin of its course."""
+    tb = rbuf[b:b + NRR * T]
+    for l in range(T):
+        lvx, lvy, lvz = leader_velocity(tb[(R_LS + 3) * T + l], tb[(R_LS + 4) * T + l],
+                                        tb[(R_LS + 5) * T + l])
+        sh, ch = sincos(tb[(R_LS + 4) * T + l])
+        tb[R_LV * T + l] = lvx
+        tb[(R_LV + 1) * T + l] = lvy
+        tb[(R_LV + 2) * T + l] = lvz
+        tb[(R_LV + 3) * T + l] = ch
+        tb[(R_LV + 4) * T + l] = sh
+
+
+def _leader_step(rbuf, b, dt):  # type: ignore[no-untyped-def]
+    """One lane loop over runs: the leader's RK4 step (3) with its segment targets."""
+    tb = rbuf[b:b + NRR * T]
+    for l in range(T):
+        nx, ny, nz, nv, npsi, nth = leader_rk4(
+            tb[R_LS * T + l], tb[(R_LS + 1) * T + l], tb[(R_LS + 2) * T + l],
+            tb[(R_LS + 3) * T + l], tb[(R_LS + 4) * T + l], tb[(R_LS + 5) * T + l],
+            tb[R_VT * T + l], tb[R_RATE * T + l], tb[R_THT * T + l], tb[R_KV * T + l],
+            tb[R_KTH * T + l], dt)
+        tb[R_LS * T + l] = nx
+        tb[(R_LS + 1) * T + l] = ny
+        tb[(R_LS + 2) * T + l] = nz
+        tb[(R_LS + 3) * T + l] = nv
+        tb[(R_LS + 4) * T + l] = npsi
+        tb[(R_LS + 5) * T + l] = nth
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _lane(li, nrow):  # type: ignore[no-untyped-def]
+    """Index of row 0 of the group's agent li in the tile buffer."""
+    return (li // T) * nrow * T + li % T
+
+
+def _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,
+            widths, dt):  # type: ignore[no-untyped-def]
+    """Copy the group's agents into the tile buffer (state, parameters, accumulators).
+
+    The lanes of the last tile beyond the group's agents hold copies of that tile's first
+    agent: they are computed with the rest and never read back.
+    """
+    nodes = CA.shape[0]
+    m = a_hi - a_lo
+    for li in range((m + T - 1) // T * T):
+        i = a_lo + li if li < m else a_lo + (li // T) * T
+        p = _lane(li, nrow)
+        for c in range(6):
+            buf[p + c * T] = S[c, i]
+        buf[p + VC * T] = CMD[0, i]
+        buf[p + PC * T] = CMD[1, i]
+        buf[p + TC * T] = CMD[2, i]
+        buf[p + PH * T] = PH_[i]
+        for c in range(3):
+            buf[p + (OFF + c) * T] = P[L.OFF + c, i]
+            buf[p + (MU0 + c) * T] = P[L.MU0 + c, i]
+            buf[p + (ETA + c) * T] = P[L.ETA + c, i]
+        buf[p + MU_INF * T] = P[L.MU_INF, i]
+        buf[p + RHO * T] = P[L.RHO, i]
+        buf[p + ETA_V * T] = P[L.ETA_NOM, i]
+        buf[p + GC * T] = P[L.GAIN_C, i]
+        buf[p + A2 * T] = 2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i]
+        b = P[L.GAIN_B, i]
+        buf[p + GB * T] = b
+        buf[p + DECAY * T] = exp(-b * dt)
+        buf[p + KA * T] = P[L.K_A, i]
+        buf[p + KC * T] = P[L.K_C, i]
+        buf[p + KV * T] = P[L.K_V, i]
+        buf[p + VMIN * T] = P[L.V_MIN, i]
+        buf[p + VMAX * T] = P[L.V_MAX, i]
+        buf[p + PMAX * T] = P[L.PITCH_MAX, i]
+        buf[p + AMIN * T] = P[L.ALONG_MIN, i]
+        buf[p + AMAX * T] = P[L.ALONG_MAX, i]
+        buf[p + CRS * T] = P[L.CROSS, i]
+        buf[p + VRT * T] = P[L.VERT, i]
+        buf[p + CVMIN * T] = P[L.CMD_V_MIN, i]
+        buf[p + CVMAX * T] = P[L.CMD_V_MAX, i]
+        buf[p + CPMAX * T] = P[L.CMD_PITCH_MAX, i]
+        buf[p + RV * T] = P[L.RATE_V, i]
+        buf[p + RPSI * T] = P[L.RATE_PSI, i]
+        buf[p + RTH * T] = P[L.RATE_TH, i]
+        kind = IP[L.KIND, i]
+        buf[p + PPC * T] = 0.0 if kind == L.NO_PPC else 1.0
+        buf[p + RL * T] = 0.0 if kind == L.NO_RL else 1.0
+        r = IP[L.RUN, i]
+        for c in range(3):
+            buf[p + (WIND + c) * T] = RP[L.WIND + c, r] + GUST[c, r]
+        for c in range(L.NACC):
+            buf[p + (ACC + c) * T] = ACC_[c, i]
+        for j in range(nodes):
+            q = p + (NODES + NB * j) * T
+            for c in range(3):
+                buf[q + (1 + c) * T] = CA[j, c, i]
+                buf[q + (4 + c) * T] = CC[j, c, i]
+                buf[q + (7 + c) * T] = centres[j, c]
+            buf[q + 10 * T] = widths[j]
+
+
+def _scatter(buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt):  # type: ignore[no-untyped-def]
+    """Copy the tile buffer back into the batch arrays (and the leader packet of k_done)."""
+    nodes = CA.shape[0]
+    Dl = LH.shape[0]
+    for i in range(a_lo, a_hi):
+        p = _lane(i - a_lo, nrow)
+        for c in range(6):
+            S[c, i] = buf[p + c * T]
+        CMD[0, i] = buf[p + VC * T]
+        CMD[1, i] = buf[p + PC * T]
+        CMD[2, i] = buf[p + TC * T]
+        PH_[i] = buf[p + PH * T]
+        for c in range(L.NACC):
+            ACC_[c, i] = buf[p + (ACC + c) * T]
+        for j in range(nodes):
+            q = p + (NODES + NB * j) * T
+            for c in range(3):
+                CA[j, c, i] = buf[q + (1 + c) * T]
+                CC[j, c, i] = buf[q + (4 + c) * T]
+        r = IP[L.RUN, i]
+        for c in range(6):
+            PKT[c, i] = LH[k_done % Dl, c, r]
+        PKT[6, i] = k_done * dt
+
+
+def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped-def]
+    """One lane loop: ω, funnel (7), transformed error (8), RBF basis, actor output, control
+    law (working design of 22), actuator limits, U, cost and the metrics of step k."""
+    tb = buf[b:b + (NODES + NB * NN) * T]
+    kf = float(k)
+    for l in range(T):
+        rho = tb[RHO * T + l]
+        mu_inf = tb[MU_INF * T + l]
+        ex = exp(-rho * t)
+        ppc = tb[PPC * T + l] != 0.0
+        w0 = tb[X * T + l] - tb[LEAD * T + l] - tb[OFF * T + l]
+        w1 = tb[Y * T + l] - tb[(LEAD + 1) * T + l] - tb[(OFF + 1) * T + l]
+        w2 = tb[Z * T + l] - tb[(LEAD + 2) * T + l] - tb[(OFF + 2) * T + l]
+        dmu = (tb[MU0 * T + l] - mu_inf) * ex
+        z0 = dmu + mu_inf
+        zd0 = -rho * dmu
+        dmu = (tb[(MU0 + 1) * T + l] - mu_inf) * ex
+        z1 = dmu + mu_inf
+        zd1 = -rho * dmu
+        dmu = (tb[(MU0 + 2) * T + l] - mu_inf) * ex
+        z2 = dmu + mu_inf
+        zd2 = -rho * dmu
+        et0, nu0, _ = transform(w0, z0)
+        et1, nu1, _ = transform(w1, z1)
+        et2, nu2, _ = transform(w2, z2)
+        e0 = et0 if ppc else w0
+        e1 = et1 if ppc else w1
+        e2 = et2 if ppc else w2
+        nu0 = nu0 if ppc else 1.0
+        nu1 = nu1 if ppc else 1.0
+        nu2 = nu2 if ppc else 1.0
+        # basis, s = ‖φ‖², actor output χ̂_aᵀφ (rbf.basis3, control_position)
+        s = 0.0
+        o0 = 0.0
+        o1 = 0.0
+        o2 = 0.0
+        for j in range(NN):
+            q = (NODES + NB * j) * T + l
+            f = node3(e0, e1, e2, tb[q + 7 * T], tb[q + 8 * T], tb[q + 9 * T], tb[q + 10 * T])
+            tb[q] = f
+            s += f * f
+            o0 += tb[q + T] * f
+            o1 += tb[q + 2 * T] * f
+            o2 += tb[q + 3 * T] * f
+        tb[SS * T + l] = s
+        a2 = tb[A2 * T + l]
+        ee = e0 * e0 + e1 * e1 + e2 * e2
+        gain = tb[GC * T + l] + tb[PH * T + l] * s / a2
+        rl = tb[RL * T + l] != 0.0
+        o0 = o0 if rl else 0.0
+        o1 = o1 if rl else 0.0
+        o2 = o2 if rl else 0.0
+        tb[O * T + l] = o0
+        tb[(O + 1) * T + l] = o1
+        tb[(O + 2) * T + l] = o2
+        ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
+        uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
+        uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
+        lvx = tb[LVX * T + l]
+        lvy = tb[LVY * T + l]
+        lvz = tb[LVZ * T + l]
+        v_cmd, psi_cmd, th_cmd = velocity_command_scalar(
+            ux, uy, uz, lvx, lvy, lvz, tb[CH * T + l], tb[SH * T + l],
+            tb[(LEAD + 3) * T + l], tb[V * T + l], tb[PSI * T + l],
+            tb[ETA_V * T + l], tb[AMIN * T + l], tb[AMAX * T + l],
+            tb[CRS * T + l], tb[VRT * T + l], tb[VMIN * T + l],
+            tb[VMAX * T + l], tb[PMAX * T + l], tb[KV * T + l])
+        v_cmd, psi_cmd, th_cmd = limits_scalar(
+            v_cmd, psi_cmd, th_cmd, tb[VC * T + l], tb[PC * T + l],
+            tb[TC * T + l], rate_limited, tb[CVMIN * T + l], tb[CVMAX * T + l],
+            tb[CPMAX * T + l], tb[RV * T + l], tb[RPSI * T + l],
+            tb[RTH * T + l], dt)
+        tb[VC * T + l] = v_cmd
+        tb[PC * T + l] = psi_cmd
+        tb[TC * T + l] = th_cmd
+        uu = velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz)
+        vcost = e0 * e0 + e1 * e1 + e2 * e2 + uu
+        tb[UU * T + l] = uu
+        tb[VCOST * T + l] = vcost
+        tb[DRIVE * T + l] = ee * s / a2
+        tb[W * T + l] = w0
+        tb[(W + 1) * T + l] = w1
+        tb[(W + 2) * T + l] = w2
+        tb[ZE * T + l] = z0
+        tb[(ZE + 1) * T + l] = z1
+        tb[(ZE + 2) * T + l] = z2
+        tb[E * T + l] = e0
+        tb[(E + 1) * T + l] = e1
+        tb[(E + 2) * T + l] = e2
+        # metrics on the true error, which is the measured one here (no sensor faults); the
+        # true error's transform is et (the controller's e unless the kind is NO_PPC)
+        rmax = tb[(ACC + L.A_MAX_RATIO) * T + l]
+        rmax_m = tb[(ACC + L.A_MAX_RATIO_MEAS) * T + l]
+        w2s = 0.0
+        was = 0.0
+        e2s = 0.0
+        eas = 0.0
+        q2s = 0.0
+        qas = 0.0
+        viol = False
+        bad = False
+        for ax in range(3):
+            if ax == 0:
+                wt, zz, et = w0, z0, et0
+            elif ax == 1:
+                wt, zz, et = w1, z1, et1
+            else:
+                wt, zz, et = w2, z2, et2
+            q = wt / zz
+            aq = abs(q)
+            w2s += wt * wt
+            was += abs(wt)
+            e2s += et * et
+            eas += abs(et)
+            q2s += q * q
+            qas += aq
+            rmax = max(rmax, aq)
+            rmax_m = max(rmax_m, aq)  # |ω|/ζ = |ω/ζ| exactly
+            viol = viol or aq >= 1.0
+            bad = bad or abs(wt) > mu_inf
+        tb[(ACC + L.A_MAX_RATIO) * T + l] = rmax
+        tb[(ACC + L.A_MAX_RATIO_MEAS) * T + l] = rmax_m
+        tb[(ACC + L.A_W2) * T + l] += w2s
+        tb[(ACC + L.A_WABS) * T + l] += was
+        tb[(ACC + L.A_E2) * T + l] += e2s
+        tb[(ACC + L.A_EABS) * T + l] += eas
+        tb[(ACC + L.A_Q2) * T + l] += q2s
+        tb[(ACC + L.A_QABS) * T + l] += qas
+        tb[(ACC + L.A_N) * T + l] += 1.0
+        if steady:
+            tb[(ACC + L.A_STEADY) * T + l] += w2s
+            tb[(ACC + L.A_STEADY + 1) * T + l] += was
+            tb[(ACC + L.A_STEADY + 2) * T + l] += e2s
+            tb[(ACC + L.A_STEADY + 3) * T + l] += eas
+            tb[(ACC + L.A_STEADY + 4) * T + l] += q2s
+            tb[(ACC + L.A_STEADY + 5) * T + l] += qas
+            tb[(ACC + L.A_N_STEADY) * T + l] += 1.0
+        nv = tb[(ACC + L.A_VIOL) * T + l]
+        tb[(ACC + L.A_VIOL) * T + l] = nv + 1.0 if viol else nv
+        lb = tb[(ACC + L.A_LAST_BAD) * T + l]
+        tb[(ACC + L.A_LAST_BAD) * T + l] = kf if bad else lb
+
+
+def _integrate(buf, b, dt):  # type: ignore[no-untyped-def]
+    """One lane loop: energy and cost, adaptive law (28), RK4 plant step (1)-(2) and the
+    learning laws (21), (23) for held φ (actor_critic.learn_step_at)."""
+    tb = buf[b:b + (NODES + NB * NN) * T]
+    for l in range(T):
+        tb[(ACC + L.A_ENERGY) * T + l] += tb[UU * T + l] * dt
+        tb[(ACC + L.A_COST) * T + l] += tb[VCOST * T + l] * dt
+        ph = adaptive_step(tb[PH * T + l], tb[DRIVE * T + l], tb[GB * T + l], dt,
+                           tb[DECAY * T + l])
+        tb[PH * T + l] = ph
+        wx = tb[WIND * T + l]
+        wy = tb[(WIND + 1) * T + l]
+        wz = tb[(WIND + 2) * T + l]
+        nx, ny, nz, nv, npsi, nth = follower_rk4(
+            tb[X * T + l], tb[Y * T + l], tb[Z * T + l], tb[V * T + l],
+            tb[PSI * T + l], tb[TH * T + l], tb[VC * T + l],
+            tb[PC * T + l], tb[TC * T + l], tb[ETA * T + l],
+            tb[(ETA + 1) * T + l], tb[(ETA + 2) * T + l], dt,
+            wx, wy, wz, wx, wy, wz, wx, wy, wz)
+        tb[X * T + l] = nx
+        tb[Y * T + l] = ny
+        tb[Z * T + l] = nz
+        tb[V * T + l] = nv
+        tb[PSI * T + l] = npsi
+        tb[TH * T + l] = nth
+        tb[FIN * T + l] = nx + ny + nz + nv + npsi + nth + ph
+        s = tb[SS * T + l]
+        move = not s <= 0.0
+        ec = exp(-tb[KC * T + l] * s * dt)
+        ea = exp(-tb[KA * T + l] * s * dt)
+        inv = 1.0 / math.sqrt(s)
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        c0 = 0.0
+        c1 = 0.0
+        c2 = 0.0
+        for j in range(NN):
+            q = (NODES + NB * j) * T + l
+            f = tb[q]
+            a0 += f * tb[q + T]
+            a1 += f * tb[q + 2 * T]
+            a2 += f * tb[q + 3 * T]
+            c0 += f * tb[q + 4 * T]
+            c1 += f * tb[q + 5 * T]
+            c2 += f * tb[q + 6 * T]
+        da0, dc0 = _learn_delta(a0, c0, inv, ea, ec)
+        da1, dc1 = _learn_delta(a1, c1, inv, ea, ec)
+        da2, dc2 = _learn_delta(a2, c2, inv, ea, ec)
+        for j in range(NN):
+            q = (NODES + NB * j) * T + l
+            f = tb[q]
+            for c in range(3):
+                da = da0 if c == 0 else (da1 if c == 1 else da2)
+                dc = dc0 if c == 0 else (dc1 if c == 1 else dc2)
+                wa = tb[q + (1 + c) * T]
+                wc = tb[q + (4 + c) * T]
+                tb[q + (1 + c) * T] = wa + f * da if move else wa
+                tb[q + (4 + c) * T] = wc + f * dc if move else wc
+
+
+def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
+    """Log sample j of the tile's lanes (agents i0 …), as the general kernel does."""
+    for l in range(nl):
+        i = i0 + l
+        for c in range(6):
+            LOG[j, c, i] = buf[b + c * T + l]
+        LOG[j, 6, i] = buf[b + VC * T + l]
+        LOG[j, 7, i] = buf[b + PC * T + l]
+        LOG[j, 8, i] = buf[b + TC * T + l]
+        na = 0.0
+        nc = 0.0
+        for jj in range(nodes):
+            q = b + (NODES + NB * jj) * T + l
+            sa = 0.0
+            sc = 0.0
+            for c in range(3):
+                wa = buf[q + (1 + c) * T]
+                wc = buf[q + (4 + c) * T]
+                na += wa * wa
+                nc += wc * wc
+                sa += wa
+                sc += wc
+            LOG[j, L.NLOG_FIXED + jj, i] = sa / 3.0
+            LOG[j, L.NLOG_FIXED + nodes + jj, i] = sc / 3.0
+        for c in range(3):
+            LOG[j, 9 + c, i] = buf[b + (W + c) * T + l]
+            LOG[j, 12 + c, i] = buf[b + (ZE + c) * T + l]
+            LOG[j, 15 + c, i] = buf[b + (E + c) * T + l]
+        LOG[j, 18, i] = buf[b + PH * T + l]
+        LOG[j, 19, i] = math.sqrt(na)
+        LOG[j, 20, i] = math.sqrt(nc)
+        LOG[j, 21, i] = buf[b + VCOST * T + l]
+        o0 = buf[b + O * T + l]
+        o1 = buf[b + (O + 1) * T + l]
+        o2 = buf[b + (O + 2) * T + l]
+        LOG[j, 22, i] = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+
+
+_FUNCTIONS = ("_gather", "_scatter", "_control", "_integrate", "_log", "_leader_velocity",
+              "_leader_step", "advance_tiles")
+_VARIANTS: dict = {}
+
+
+def tiles_for(nodes: int):  # type: ignore[no-untyped-def]
+    """The tile kernel compiled for an RBF of `nodes` nodes (compiled on first use, cached).
+
+    Each variant's functions get their own names, hence their own entries in Numba's
+    on-disk cache (keyed by the Python function, not by its globals).
+    """
+    if nodes not in _VARIANTS:
+        glb = dict(globals())
+        glb["NN"] = int(nodes)
+        for name in _FUNCTIONS:
+            src = globals()[name]
+            fn = types.FunctionType(src.__code__, glb, f"{name}_n{nodes}")
+            fn.__qualname__ = f"{name}_n{nodes}"
+            fn.__doc__ = src.__doc__
+            glb[name] = (_kernel if name == "advance_tiles" else _lanes)(fn)
+        _VARIANTS[nodes] = glb["advance_tiles"]
+    return _VARIANTS[nodes]
