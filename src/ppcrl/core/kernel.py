@@ -38,7 +38,7 @@ from ppcrl.core.controller import (
 )
 from ppcrl.core.disturbance import additive
 from ppcrl.core.funnel import transform
-from ppcrl.core.libm import exp, log, sin, sincos
+from ppcrl.core.libm import exp, sin, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rng import normal, uniform
 

@@ -104,7 +104,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                   params, state, acc, logs, groups):
     """Advance steps k0 … k1−1 of each group; returns the resume step per group (see module)."""
     P, IP, RP, RIP, SEG, centres, widths = params
-    S, CA, CC, PH_, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW = state
+    S, CA, CC, PH_, CMD, _drift, PKT, ALIVE, _mh, LS, GUST, LH, _rw = state
     ACC_, RACC = acc
     LOG, LLOG = logs
     Dl = LH.shape[0]
