@@ -13,7 +13,7 @@ from ppcrl.cli import app
 KEYS = ("paper_sim_seconds", "paper_realtime_factor", "naive_agent_step_seconds",
         "solve_ivp_agent_step_seconds", "ratio_vs_naive", "ratio_vs_solve_ivp",
         "accuracy_vs_solve_ivp_m", "throughput", "warmup_seconds_cold", "warmup_seconds_cached",
-        "cpu_count")
+        "warmup_seconds_cold_batch", "warmup_seconds_cached_batch", "cpu_count")
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,8 @@ def test_every_key_is_written(bench: dict) -> None:
 
 def test_values_are_sane(bench: dict) -> None:
     pos = ("paper_sim_seconds", "paper_realtime_factor", "naive_agent_step_seconds",
-           "solve_ivp_agent_step_seconds", "warmup_seconds_cold", "warmup_seconds_cached")
+           "solve_ivp_agent_step_seconds", "warmup_seconds_cold", "warmup_seconds_cached",
+           "warmup_seconds_cold_batch", "warmup_seconds_cached_batch")
     for k in pos:
         assert math.isfinite(bench[k]) and bench[k] > 0, k
     assert bench["paper_realtime_factor"] == pytest.approx(60.0 / bench["paper_sim_seconds"])
@@ -48,6 +49,8 @@ def test_throughput_rows(bench: dict) -> None:
         assert r["agent_steps_per_second"] > 0
         assert r["peak_bytes_per_agent"] > 0
         assert r["agent_step_seconds"] == pytest.approx(1.0 / r["agent_steps_per_second"])
+        # a lone run goes to the general kernel, every batch of 64+ agents to the tile kernel
+        assert r["tile_share"] == (0.0 if r["agents"] == 4 else 1.0)
     for key in ("ratio_vs_naive", "ratio_vs_solve_ivp"):
         assert {"4", "16384"} <= set(bench[key])
         assert all(v > 0 for v in bench[key].values())

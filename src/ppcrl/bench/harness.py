@@ -15,7 +15,11 @@ Definitions (all on the default ppc-rl controller, dt = 0.01 s, logging off unle
   by the agents; build_peak_bytes_per_agent is the tracemalloc peak of `build_batch`
   assembling the batch (its temporaries included).
 - warm-up: first simulation minus second in a fresh interpreter, with an empty
-  NUMBA_CACHE_DIR (cold) and again with the same directory (cached).
+  NUMBA_CACHE_DIR (cold) and again with the same directory (cached): of one short paper
+  run (warmup_seconds_*: the general kernel, what `ppcrl run` compiles) and of a batch of
+  32 such runs (warmup_seconds_*_batch: the vectorized tile kernel, what batches,
+  sweeps and campaigns compile).
+- tile_share: share of the work the vectorized tile kernel did (the rest: general kernel).
 """
 
 import datetime
@@ -71,17 +75,18 @@ def cpu_mhz() -> float | None:
     return None
 
 
-def _warmup(cache_dir: str) -> float:
+def _warmup(cache_dir: str, mode: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-m", "ppcrl.bench.warmup"], env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, "-m", "ppcrl.bench.warmup", *([mode] if mode else [])],
+                         env=env, check=True, capture_output=True, text=True).stdout
     return float(json.loads(out.strip().splitlines()[-1])["warmup_s"])
 
 
-def measure_warmup() -> tuple[float, float]:
+def measure_warmup(mode: str = "") -> tuple[float, float]:
+    """(cold, cached) warm-up seconds of one paper run ("") or of a batch ("batch")."""
     with tempfile.TemporaryDirectory(prefix="ppcrl-numba-") as d:
-        cold = _warmup(d)
-        cached = _warmup(d)
+        cold = _warmup(d, mode)
+        cached = _warmup(d, mode)
     return cold, cached
 
 
@@ -120,6 +125,7 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     best = math.inf
     for _ in range(2 if agents <= 1024 else 0):
         best = min(best, run_batch(build_batch([r] * runs), log_every=0).wall_time_s)
+    share = 0.0
     build_peak: float | None = None
     if trace_build:
         tracemalloc.start()
@@ -134,13 +140,15 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     largest = max((a.base.nbytes for a in (*b.params, *b.state, *b.acc)
                    if isinstance(a.base, np.ndarray)), default=0)
     tracemalloc.start()
-    best = min(best, run_batch(b, log_every=0).wall_time_s)
+    raw = run_batch(b, log_every=0)
+    best = min(best, raw.wall_time_s)
+    share = raw.tile_share
     run_peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     del b
     n = runs * UAVS
     peak = max(before + largest, after + run_peak)
-    return {"agents": n, "steps": steps, "threads": worker_count(n),
+    return {"agents": n, "steps": steps, "threads": worker_count(n), "tile_share": share,
             "agent_steps_per_second": n * steps / best,
             "agent_step_seconds": best / (n * steps),
             "peak_bytes_per_agent": peak / n,
@@ -175,6 +183,8 @@ def measure(quick: bool, console: Console) -> dict[str, Any]:
 
     with console.status("warm-up in fresh interpreters (cold, then cached)"):
         res["warmup_seconds_cold"], res["warmup_seconds_cached"] = measure_warmup()
+        res["warmup_seconds_cold_batch"], res["warmup_seconds_cached_batch"] = \
+            measure_warmup("batch")
     lap("warmup")
     with console.status("paper scenario"):
         med, best, nolog = measure_paper(5 if quick else 15)
@@ -245,6 +255,10 @@ TARGETS = (
      lambda r: r["warmup_seconds_cold"] <= 5),
     ("warm-up cached (s)", lambda r: r["warmup_seconds_cached"], "≤ 1",
      lambda r: r["warmup_seconds_cached"] <= 1),
+    ("warm-up cold, batch (s)", lambda r: r["warmup_seconds_cold_batch"], "≤ 5",
+     lambda r: r["warmup_seconds_cold_batch"] <= 5),
+    ("warm-up cached, batch (s)", lambda r: r["warmup_seconds_cached_batch"], "≤ 1",
+     lambda r: r["warmup_seconds_cached_batch"] <= 1),
     ("|engine − solve_ivp| (m)", lambda r: r["accuracy_vs_solve_ivp_m"], "≤ 1e-6",
      lambda r: r["accuracy_vs_solve_ivp_m"] <= 1e-6),
 )
@@ -260,11 +274,13 @@ def print_table(r: dict[str, Any], console: Console) -> None:
     t.add_column("× naive", justify="right")
     t.add_column("× solve_ivp", justify="right")
     t.add_column("peak B/agent", justify="right")
+    t.add_column("tile share", justify="right")
     for x in r["throughput"]:
         a = str(x["agents"])
         t.add_row(f"{x['agents']:,}", str(x["threads"]), f"{x['agent_steps_per_second']:.3g}",
                   f"{x['agent_step_seconds'] * 1e9:.0f}", f"{r['ratio_vs_naive'][a]:.0f}",
-                  f"{r['ratio_vs_solve_ivp'][a]:.0f}", f"{x['peak_bytes_per_agent']:.0f}")
+                  f"{r['ratio_vs_solve_ivp'][a]:.0f}", f"{x['peak_bytes_per_agent']:.0f}",
+                  f"{x['tile_share']:.2f}")
     console.print(t)
     s = Table(title="figures and targets")
     s.add_column("figure")

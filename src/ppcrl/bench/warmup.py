@@ -1,10 +1,12 @@
 """Run in a fresh interpreter by the benchmark: time the one-off warm-up of the engine.
 
-    python -m ppcrl.bench.warmup [serial|parallel]
+    python -m ppcrl.bench.warmup [serial|parallel|batch]
 
 Prints one JSON line: import_s (importing ppcrl), first_s (first simulation of a short
 paper run: compilation or cache load plus the run), second_s (the same run again) and
 warmup_s = first_s − second_s. NUMBA_CACHE_DIR decides whether the cache is cold.
+`batch` simulates 32 paper runs at once instead of one: that batch is advanced by the
+vectorized tile kernel, a lone run by the general kernel, so each compiles its own.
 """
 
 import json
@@ -21,10 +23,12 @@ def main() -> None:
 
     run = resolve(load_scenario("paper", ["sim.duration=0.05"]))
     t1 = time.perf_counter()
-    parallel = None if len(sys.argv) < 2 else sys.argv[1] == "parallel"
-    run_batch(build_batch([run]), parallel=parallel)
+    mode = sys.argv[1] if len(sys.argv) > 1 else ""
+    parallel = None if mode in ("", "batch") else mode == "parallel"
+    runs = [run] * (32 if mode == "batch" else 1)
+    run_batch(build_batch(runs), parallel=parallel)
     t2 = time.perf_counter()
-    run_batch(build_batch([run]), parallel=parallel)
+    run_batch(build_batch(runs), parallel=parallel)
     t3 = time.perf_counter()
     print(json.dumps({"import_s": t1 - t0, "first_s": t2 - t1, "second_s": t3 - t2,
                       "warmup_s": (t2 - t1) - (t3 - t2)}))

@@ -49,16 +49,17 @@ def velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv,  # type: ignore[n
                         v, psi, eta_v, p, i):
     """`velocity_command` with the leader heading given as ch = cos ψ_r, sh = sin ψ_r."""
     return velocity_command_scalar(
-        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, eta_v,
+        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi,
         p[L.ALONG_MIN, i], p[L.ALONG_MAX, i], p[L.CROSS, i], p[L.VERT, i],
-        p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i])
+        p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i] / eta_v)
 
 
 @jit_inline
 def velocity_command_scalar(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyped-def]
-                            lv, v, psi, eta_v, along_min, along_max, cross_max, vert_max,
-                            v_min, v_max, pitch_max, k_v):
-    """`velocity_command_cs` with the limits as scalars (the rows ALONG_MIN … K_V of P)."""
+                            lv, v, psi, along_min, along_max, cross_max, vert_max,
+                            v_min, v_max, pitch_max, speed_gain):
+    """`velocity_command_cs` with the limits as scalars (rows ALONG_MIN … PITCH_MAX of P)
+    and speed_gain = k_v/η_v (the speed overdrive over the nominal speed rate)."""
     along = ux * ch + uy * sh
     cross = -ux * sh + uy * ch
     along = min(max(along, (along_min - 1.0) * lv), (along_max - 1.0) * lv)
@@ -76,7 +77,7 @@ def velocity_command_scalar(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[n
     psi_d = atan2(vy, vx)
     th_d = asin(min(max(vz / max(speed, 1e-9), -1.0), 1.0))
     th_d = min(max(th_d, -pitch_max), pitch_max)
-    v_cmd = v + k_v / eta_v * (v_d - v)
+    v_cmd = v + speed_gain * (v_d - v)
     psi_cmd = psi + wrap(psi_d - psi)
     return v_cmd, psi_cmd, th_d
 
@@ -166,7 +167,8 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
         e2, nu2, _ = transform(w2, z2)
     s = basis3(e0, e1, e2, centres, widths, phi)
     ee = e0 * e0 + e1 * e1 + e2 * e2
-    gain = c + psi_hat * s / a2
+    sa = s / a2  # ‖φ‖²/(2a²)
+    gain = c + psi_hat * sa
     o0 = 0.0
     o1 = 0.0
     o2 = 0.0
@@ -182,7 +184,7 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
     v_cmd, psi_cmd, th_cmd = velocity_command_cs(
         ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, p[L.ETA_NOM, i], p, i
     )
-    return v_cmd, psi_cmd, th_cmd, s, ee * s / a2, e0, e1, e2, o0, o1, o2
+    return v_cmd, psi_cmd, th_cmd, s, ee * sa, e0, e1, e2, o0, o1, o2
 
 
 @jit_inline

@@ -1,4 +1,8 @@
-"""Gaussian radial basis (Appendix A): φ_j(e) = exp(−‖e − c_j‖² / (2 b_j²))."""
+"""Gaussian radial basis (Appendix A): φ_j(e) = exp(−‖e − c_j‖² / (2 b_j²)).
+
+Evaluated as exp(‖e − c_j‖² · g_j) with the node gain g_j = −1/(2 b_j²) (`node_gain`), which
+takes the division out of the per-step work; every path uses these functions.
+"""
 
 import numpy as np
 
@@ -15,16 +19,22 @@ def basis(e: np.ndarray, centres: np.ndarray, widths: np.ndarray, out: np.ndarra
         for k in range(e.shape[0]):
             dk = e[k] - centres[j, k]
             d2 += dk * dk
-        p = exp(-d2 / (2.0 * widths[j] * widths[j]))
+        p = exp(d2 * node_gain(widths[j]))
         out[j] = p
         s += p * p
     return s
 
 
 @jit_inline
+def node_gain(width: float) -> float:
+    """g_j = −1/(2 b_j²) for a node of width b_j."""
+    return -1.0 / (2.0 * width * width)
+
+
+@jit_inline
 def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float,
-          width: float) -> float:
-    """φ_j for d = 3: one node with centre (c0, c1, c2) and width b_j."""
+          gain: float) -> float:
+    """φ_j for d = 3: one node with centre (c0, c1, c2) and gain g_j = `node_gain(b_j)`."""
     d2 = 0.0
     dk = e0 - c0
     d2 += dk * dk
@@ -32,7 +42,7 @@ def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float,
     d2 += dk * dk
     dk = e2 - c2
     d2 += dk * dk
-    return exp(-d2 / (2.0 * width * width))
+    return exp(d2 * gain)
 
 
 @jit_inline
@@ -41,7 +51,7 @@ def basis3(e0: float, e1: float, e2: float, centres: np.ndarray, widths: np.ndar
     """`basis` for d = 3 with e given as scalars (the same sums in the same order)."""
     s = 0.0
     for j in range(centres.shape[0]):
-        p = node3(e0, e1, e2, centres[j, 0], centres[j, 1], centres[j, 2], widths[j])
+        p = node3(e0, e1, e2, centres[j, 0], centres[j, 1], centres[j, 2], node_gain(widths[j]))
         out[j] = p
         s += p * p
     return s

@@ -1,8 +1,9 @@
 """The vectorized closed loop for fault-free batches: agents in tiles of `T` lanes.
 
-`advance_tiles` advances the same closed loop as `ppcrl.core.kernel` and gives the same
-bits, for the groups it accepts: no sensor, link, disturbance or gust faults and no
-literal law in the batch (the driver checks that), no run already diverged, no follower
+`tiles_for(nodes)` gives the tile kernel for an RBF of that many nodes. It advances the
+same closed loop as `ppcrl.core.kernel` and gives the same bits, for the groups it
+accepts: no sensor, link, disturbance or gust faults and no literal law in the batch (the
+driver checks that), at least `MIN_AGENTS` agents, no run already diverged, no follower
 lost before the end of the chunk. It returns, per group, the step from which the general
 kernel must continue: k1 when the tile kernel did the whole chunk, k0 when it refused the
 group, k + 1 when a run turned non-finite at step k (the state is then exactly the
@@ -14,12 +15,16 @@ at base b is `buf[b + R*T + l]`. Every loop over lanes then touches one array at
 distances of whole rows, so LLVM proves the lanes independent and vectorizes the loop
 (AVX2/AVX-512), and every function it calls is scalar, branch-free and force-inlined —
 including the elementary functions, which come from `ppcrl.core.libm` on every path. The
-per-node quantities (φ_j and the actor and critic weights of node j) form one block of
-rows per node, so the loops over a node's lanes address that block at constant offsets.
+node count is a compile-time constant too (`NN`), so the loops over RBF nodes unroll
+inside the lane loops; node j's φ_j, weights, centre and gain form one block of rows. The
+group's leaders get the same treatment with one lane per run.
 
-The per-agent step is cut into a few lane loops (transforms; one loop per RBF node for φ,
-‖φ‖² and the actor output; command, limits and metrics; integration; learning sums,
-increments and updates), each applying the core's scalar functions in the core's order.
+Per step: (1) per run, leader history and log, exact separation, segment targets, then one
+lane loop for the leaders' velocities, copied to their followers' lanes; (2) per tile, two
+lane loops — `_control` (funnel, transform, basis, actor output, command, limits, metrics)
+and `_integrate` (energy, cost, Ψ̂, RK4, learning) — with logging between them; (3) the
+divergence check and one lane loop for the leaders' RK4 steps. Each loop applies the core's
+scalar functions in the core's order, which is why the bits match the general kernel's.
 """
 
 import math
@@ -40,10 +45,13 @@ from ppcrl.core.controller import (
 from ppcrl.core.funnel import transform
 from ppcrl.core.libm import exp, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
-from ppcrl.core.rbf import node3
+from ppcrl.core.rbf import node3, node_gain
 
 #: lanes per tile (a compile-time constant: it is what makes row distances known)
 T = 64
+
+#: groups with fewer agents are left to the general kernel (mostly empty lanes otherwise)
+MIN_AGENTS = 16
 
 #: RBF node count the functions below are compiled for; `tiles_for` sets it per variant
 #: (a compile-time constant, so that the loops over nodes unroll inside the lane loops)
@@ -61,32 +69,33 @@ OFF = 10  # 3 rows
 MU0 = 13  # 3 rows
 MU_INF, RHO = 16, 17
 ETA = 18  # 3 rows, true rates
-ETA_V = 21  # nominal speed rate known to the controller
-GC, A2, GB, KA, KC, KV = 22, 23, 24, 25, 26, 27  # c, 2a², b, k_a, k_c, k_v
+KVE = 21  # speed gain k_v/η_v (η_v the nominal speed rate known to the controller)
+GC, A2, GB, KA, KC = 22, 23, 24, 25, 26  # c, 2a², b, k_a, k_c
 VMIN, VMAX, PMAX, AMIN, AMAX, CRS, VRT = 28, 29, 30, 31, 32, 33, 34
 CVMIN, CVMAX, CPMAX, RV, RPSI, RTH = 35, 36, 37, 38, 39, 40
 PPC, RL, DECAY = 41, 42, 43  # kind ≠ NO_PPC, kind ≠ NO_RL (1.0/0.0), e^(−b dt)
 LEAD = 44  # leader packet (x, y, z, v, ψ, θ), 6 rows
 LVX, LVY, LVZ, CH, SH = 50, 51, 52, 53, 54  # leader velocity, cos/sin of its course
 WIND = 55  # 3 rows, wind of the run (m/s)
-W = 58  # 3 rows, position error ω
-ZE = 61  # 3 rows, funnel ζ
-ZD = 64  # 3 rows, ζ̇
-E = 67  # 3 rows, transformed error the controller uses
-ET = 70  # 3 rows, transformed error of the true ω (for the metrics)
-NU = 73  # 3 rows, ν
-SS = 76  # s = ‖φ‖²
-O = 77  # 3 rows, actor output χ̂_aᵀφ (0 for NO_RL)
-UU, VCOST, DRIVE, FIN = 80, 81, 82, 83
-EC, EA, INV = 84, 85, 86  # learning: e^(−k_c s dt), e^(−k_a s dt), 1/‖φ‖
-SA = 87  # 3 rows, uᵀχ̂_a sums
-SC = 90  # 3 rows, uᵀχ̂_c sums
-DA = 93  # 3 rows, actor increments
-DC = 96  # 3 rows, critic increments
-ACC = 99  # NACC rows, the accumulators (same order as layout's ACC)
+W = 58  # 3 rows, position error ω (logged)
+ZE = 61  # 3 rows, funnel ζ (logged)
+E = 64  # 3 rows, transformed error the controller uses (logged)
+SS = 67  # s = ‖φ‖²
+O = 68  # 3 rows, actor output χ̂_aᵀφ (0 for NO_RL)
+UU, VCOST, DRIVE, FIN = 71, 72, 73, 74  # UᵀU, V, Ψ̂ drive, finiteness probe
+ACC = 75  # NACC rows, the accumulators (same order as layout's ACC)
 NODES = ACC + L.NACC  # then one block of NB rows per RBF node:
-NB = 11  # φ_j, actor weights (3), critic weights (3), centre (3), width (copied per lane)
+NB = 11  # φ_j, actor weights (3), critic weights (3), centre (3), gain (copied per lane)
 
+
+#: (tile row, row of P) of the parameters copied as they are
+_COPIED = ((OFF, L.OFF), (OFF + 1, L.OFF + 1), (OFF + 2, L.OFF + 2), (MU0, L.MU0),
+           (MU0 + 1, L.MU0 + 1), (MU0 + 2, L.MU0 + 2), (ETA, L.ETA), (ETA + 1, L.ETA + 1),
+           (ETA + 2, L.ETA + 2), (MU_INF, L.MU_INF), (RHO, L.RHO), (GC, L.GAIN_C),
+           (GB, L.GAIN_B), (KA, L.K_A), (KC, L.K_C), (VMIN, L.V_MIN), (VMAX, L.V_MAX),
+           (PMAX, L.PITCH_MAX), (AMIN, L.ALONG_MIN), (AMAX, L.ALONG_MAX), (CRS, L.CROSS),
+           (VRT, L.VERT), (CVMIN, L.CMD_V_MIN), (CVMAX, L.CMD_V_MAX),
+           (CPMAX, L.CMD_PITCH_MAX), (RV, L.RATE_V), (RPSI, L.RATE_PSI), (RTH, L.RATE_TH))
 
 # ---- rows of a run tile (one lane per run)
 R_LS = 0  # leader state, 6 rows
@@ -104,7 +113,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                   params, state, acc, logs, groups):
     """Advance steps k0 … k1−1 of each group; returns the resume step per group (see module)."""
     P, IP, RP, RIP, SEG, centres, widths = params
-    S, CA, CC, PH_, CMD, _drift, PKT, ALIVE, _mh, LS, GUST, LH, _rw = state
+    S, CA, CC, PH_, CMD, _drift, PKT, ALIVE, _mh, LS, GUST, LH, RW = state
     ACC_, RACC = acc
     LOG, LLOG = logs
     Dl = LH.shape[0]
@@ -129,6 +138,8 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
         for i in range(a_lo, a_hi):
             if ALIVE[i] != 1.0 or t_last >= P[L.LOST_AT, i] or IP[L.KIND, i] == L.LITERAL:
                 ok = False
+        if a_hi - a_lo < MIN_AGENTS:
+            ok = False
         if not ok:
             resume[g] = k0
             continue
@@ -147,6 +158,9 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 rbuf[q + (R_LS + c) * T] = LS[c, r]
             rbuf[q + R_KV * T] = RP[L.LEAD_KV, r]
             rbuf[q + R_KTH * T] = RP[L.LEAD_KTH, r]
+            for h in range(3):  # the general kernel's wind scratch (constant here)
+                for c in range(3):
+                    RW[3 * h + c, r] = RP[L.WIND + c, r] + GUST[c, r]
         pos = np.empty(m, dtype=np.int64)
         rpos = np.empty(m, dtype=np.int64)
         for li in range(m):
@@ -283,34 +297,11 @@ def _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, c
         buf[p + PC * T] = CMD[1, i]
         buf[p + TC * T] = CMD[2, i]
         buf[p + PH * T] = PH_[i]
-        for c in range(3):
-            buf[p + (OFF + c) * T] = P[L.OFF + c, i]
-            buf[p + (MU0 + c) * T] = P[L.MU0 + c, i]
-            buf[p + (ETA + c) * T] = P[L.ETA + c, i]
-        buf[p + MU_INF * T] = P[L.MU_INF, i]
-        buf[p + RHO * T] = P[L.RHO, i]
-        buf[p + ETA_V * T] = P[L.ETA_NOM, i]
-        buf[p + GC * T] = P[L.GAIN_C, i]
+        for c in range(len(_COPIED)):
+            buf[p + _COPIED[c][0] * T] = P[_COPIED[c][1], i]
+        buf[p + KVE * T] = P[L.K_V, i] / P[L.ETA_NOM, i]
         buf[p + A2 * T] = 2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i]
-        b = P[L.GAIN_B, i]
-        buf[p + GB * T] = b
-        buf[p + DECAY * T] = exp(-b * dt)
-        buf[p + KA * T] = P[L.K_A, i]
-        buf[p + KC * T] = P[L.K_C, i]
-        buf[p + KV * T] = P[L.K_V, i]
-        buf[p + VMIN * T] = P[L.V_MIN, i]
-        buf[p + VMAX * T] = P[L.V_MAX, i]
-        buf[p + PMAX * T] = P[L.PITCH_MAX, i]
-        buf[p + AMIN * T] = P[L.ALONG_MIN, i]
-        buf[p + AMAX * T] = P[L.ALONG_MAX, i]
-        buf[p + CRS * T] = P[L.CROSS, i]
-        buf[p + VRT * T] = P[L.VERT, i]
-        buf[p + CVMIN * T] = P[L.CMD_V_MIN, i]
-        buf[p + CVMAX * T] = P[L.CMD_V_MAX, i]
-        buf[p + CPMAX * T] = P[L.CMD_PITCH_MAX, i]
-        buf[p + RV * T] = P[L.RATE_V, i]
-        buf[p + RPSI * T] = P[L.RATE_PSI, i]
-        buf[p + RTH * T] = P[L.RATE_TH, i]
+        buf[p + DECAY * T] = exp(-P[L.GAIN_B, i] * dt)
         kind = IP[L.KIND, i]
         buf[p + PPC * T] = 0.0 if kind == L.NO_PPC else 1.0
         buf[p + RL * T] = 0.0 if kind == L.NO_RL else 1.0
@@ -325,7 +316,7 @@ def _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, c
                 buf[q + (1 + c) * T] = CA[j, c, i]
                 buf[q + (4 + c) * T] = CC[j, c, i]
                 buf[q + (7 + c) * T] = centres[j, c]
-            buf[q + 10 * T] = widths[j]
+            buf[q + 10 * T] = node_gain(widths[j])
 
 
 def _scatter(buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt):  # type: ignore[no-untyped-def]
@@ -400,7 +391,8 @@ def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped
         tb[SS * T + l] = s
         a2 = tb[A2 * T + l]
         ee = e0 * e0 + e1 * e1 + e2 * e2
-        gain = tb[GC * T + l] + tb[PH * T + l] * s / a2
+        sa = s / a2
+        gain = tb[GC * T + l] + tb[PH * T + l] * sa
         rl = tb[RL * T + l] != 0.0
         o0 = o0 if rl else 0.0
         o1 = o1 if rl else 0.0
@@ -417,9 +409,9 @@ def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped
         v_cmd, psi_cmd, th_cmd = velocity_command_scalar(
             ux, uy, uz, lvx, lvy, lvz, tb[CH * T + l], tb[SH * T + l],
             tb[(LEAD + 3) * T + l], tb[V * T + l], tb[PSI * T + l],
-            tb[ETA_V * T + l], tb[AMIN * T + l], tb[AMAX * T + l],
+            tb[AMIN * T + l], tb[AMAX * T + l],
             tb[CRS * T + l], tb[VRT * T + l], tb[VMIN * T + l],
-            tb[VMAX * T + l], tb[PMAX * T + l], tb[KV * T + l])
+            tb[VMAX * T + l], tb[PMAX * T + l], tb[KVE * T + l])
         v_cmd, psi_cmd, th_cmd = limits_scalar(
             v_cmd, psi_cmd, th_cmd, tb[VC * T + l], tb[PC * T + l],
             tb[TC * T + l], rate_limited, tb[CVMIN * T + l], tb[CVMAX * T + l],
@@ -432,7 +424,7 @@ def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped
         vcost = e0 * e0 + e1 * e1 + e2 * e2 + uu
         tb[UU * T + l] = uu
         tb[VCOST * T + l] = vcost
-        tb[DRIVE * T + l] = ee * s / a2
+        tb[DRIVE * T + l] = ee * sa
         tb[W * T + l] = w0
         tb[(W + 1) * T + l] = w1
         tb[(W + 2) * T + l] = w2

@@ -17,6 +17,8 @@ from scipy.spatial import cKDTree
 
 from ppcrl.core import layout as L
 from ppcrl.core.kernel import kernel_for, run_groups
+from ppcrl.core.tile import MIN_AGENTS as TILE_MIN_AGENTS
+from ppcrl.core.tile import T as TILE_LANES
 from ppcrl.core.tile import tiles_for
 from ppcrl.engine.batch import Batch
 
@@ -35,6 +37,8 @@ class RawOutput:
     log: np.ndarray | None
     leader_log: np.ndarray | None
     wall_time_s: float
+    #: share of the (group, chunk) pieces of work the vectorized tile kernel did whole
+    tile_share: float = 0.0
 
 
 def n_log_samples(steps: int, log_every: int) -> int:
@@ -124,20 +128,24 @@ def choose_kernel(batch: Batch):  # type: ignore[no-untyped-def]
 
 
 def tiles_apply(batch: Batch) -> bool:
-    """Whether the vectorized tile kernel may advance the batch (no faults, no literal law)."""
-    return not has_faults(batch) and not bool((batch.params[1][L.KIND] == L.LITERAL).any())
+    """Whether the vectorized tile kernel advances the batch: no faults, no literal law, and
+    enough agents to fill tiles (a lone small run is faster in the general kernel)."""
+    return (batch.n_agents >= TILE_MIN_AGENTS and not has_faults(batch)
+            and not bool((batch.params[1][L.KIND] == L.LITERAL).any()))
 
 
-def _advance(kernel, tiles: bool, args: tuple, groups: np.ndarray) -> None:  # type: ignore[no-untyped-def]
+def _advance(kernel, tiles: bool, args: tuple, groups: np.ndarray) -> int:  # type: ignore[no-untyped-def]
     """Advance `groups` over the chunk in args: by the tile kernel where it applies, the rest
-    (refused groups, and each group from the step after a run diverged) by `kernel`."""
+    (refused groups, and each group from the step after a run diverged) by `kernel`.
+    Returns how many groups the tile kernel advanced over the whole chunk."""
     if not tiles:
         kernel(*args, groups)
-        return
+        return 0
     resume = tiles_for(args[8][5].shape[0])(*args, groups)
     k1 = args[1]
     for g in np.flatnonzero(resume < k1):
         kernel(int(resume[g]), *args[1:], groups[g:g + 2])
+    return int((resume == k1).sum())
 
 
 def worker_count(n_agents: int, parallel: bool | None = None) -> int:
@@ -194,11 +202,15 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
     tiles = use_tiles and tiles_apply(batch)
     workers = worker_count(batch.n_agents, parallel)
     target = max(1, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
+    if tiles:
+        target = max(TILE_LANES, target)  # full tiles before parallel pieces
     groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
     pieces = _split(groups, RIP, 4 * workers if workers > 1 else 1)
     pool = ThreadPoolExecutor(workers) if len(pieces) > 1 else None
     chunk = separation_every if not exact else max(1, min(n + 1, 500))
     t0 = time.perf_counter()
+    tiled = 0
+    pieces_done = 0
     try:
         k = 0
         while k <= n:
@@ -208,11 +220,12 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
             args = (k, k1, n, dt, steady_from, log_every, separation_every, exact,
                     batch.params, batch.state, batch.acc, (log, llog))
             if pool is None:
-                _advance(kernel, tiles, args, groups)
+                tiled += _advance(kernel, tiles, args, groups)
             else:
                 # the kernels release the GIL; pieces hold disjoint runs, so threads never
                 # touch the same run or agent and the result does not depend on them
-                list(pool.map(lambda g, a=args: _advance(kernel, tiles, a, g), pieces))
+                tiled += sum(pool.map(lambda g, a=args: _advance(kernel, tiles, a, g), pieces))
+            pieces_done += groups.shape[0] - 1
             k = k1
             if progress is not None:
                 progress(min(k, n), n)
@@ -221,4 +234,5 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
             pool.shutdown()
     wall = time.perf_counter() - t0
     return RawOutput(batch=batch, log_every=log_every, log=log if n_log else None,
-                     leader_log=llog if n_log else None, wall_time_s=wall)
+                     leader_log=llog if n_log else None, wall_time_s=wall,
+                     tile_share=tiled / pieces_done if pieces_done else 0.0)

@@ -1,0 +1,103 @@
+"""The vectorized tile kernel against the general kernel: the same bits on every batch it
+takes, the hand-over after a divergence, and the batches it must leave alone."""
+
+import numpy as np
+import pytest
+
+import ppcrl
+from ppcrl.core import tile
+from ppcrl.engine import driver
+from ppcrl.engine.batch import build_batch
+from ppcrl.engine.driver import run_batch
+from ppcrl.engine.setup import resolve
+
+
+def _arrays(b, raw):  # type: ignore[no-untyped-def]
+    out = [np.array(a) for a in (*b.state, *b.acc)]
+    if raw.log is not None:
+        out += [np.array(raw.log), np.array(raw.leader_log)]
+    return out
+
+
+def _both(runs, log_every=1, poke=None, share=1.0):  # type: ignore[no-untyped-def]
+    """Run the same batch with and without the tile kernel; return both sets of arrays.
+
+    share: the part of the work the tile kernel must have done (so that equal results
+    cannot come from the tile kernel refusing everything)."""
+    res = []
+    for tiles in (True, False):
+        b = build_batch(runs)
+        if poke is not None:
+            poke(b)
+        raw = run_batch(b, log_every=log_every, use_tiles=tiles)
+        assert raw.tile_share == (share if tiles else 0.0)
+        res.append(_arrays(b, raw))
+    return res
+
+
+def _same(a, b) -> bool:  # type: ignore[no-untyped-def]
+    return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(a, b, strict=True))
+
+
+def _sc(name: str, **sets):  # type: ignore[no-untyped-def]
+    return ppcrl.load_scenario(name, {"sim.duration": 1.5, **sets})
+
+
+def test_every_controller_kind_wind_and_manoeuvre_give_the_general_bits() -> None:
+    vee = _sc("vee-manoeuvre", **{"disturbance.kind": "none", "wind.constant": [2.0, -1.0, 0.3],
+                                  "sim.duration": 12.0})  # turns from t = 10 s
+    runs = [resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 12.0}), kind)
+            for s, kind in enumerate(["ppc-rl", "no-rl", "no-ppc", "ppc-rl", "no-rl"])]
+    runs += [resolve(vee)] * 3  # 6 followers per run: runs straddle tiles
+    b = build_batch(runs)
+    assert driver.tiles_apply(b) and b.n_agents == 38  # one tile, 26 lanes of padding
+    fast, general = _both(runs)
+    assert _same(fast, general)
+
+
+def test_many_tiles_and_threads_give_the_general_bits() -> None:
+    runs = [resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 0.6})) for s in range(70)]
+    fast, general = _both(runs, log_every=7)
+    assert _same(fast, general)
+
+
+def test_divergence_hands_the_group_to_the_general_kernel() -> None:
+    # 800 steps = two chunks; after the first, one follower's speed is made non-finite
+    runs = [resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 8.0})) for s in range(6)]
+    res = []
+    for tiles in (True, False):
+        b = build_batch(runs)
+
+        def poke(done: int, total: int, b=b) -> None:
+            if done == 500:
+                b.state[0][3, 5] = np.inf  # the second run's second follower
+
+        raw = run_batch(b, log_every=10, use_tiles=tiles, progress=poke)
+        res.append(_arrays(b, raw))
+        assert raw.tile_share == (0.5 if tiles else 0.0)  # first chunk whole, not the second
+        assert b.acc[1][1, 1] == 501 and (b.acc[1][1, [0, 2, 3, 4, 5]] == -1).all()
+    assert _same(*res)
+
+
+def test_other_node_counts_compile_their_own_variant() -> None:
+    sc = _sc("vee-manoeuvre", **{"controller.rbf.nodes": 5, "controller.rbf.spacing": 1.5,
+                                 "disturbance.kind": "none"})
+    runs = [resolve(sc)] * 3
+    fast, general = _both(runs)
+    assert _same(fast, general)
+    assert tile.tiles_for(5) is not tile.tiles_for(7)
+
+
+@pytest.mark.parametrize("sets", [
+    {"controller.kind": "literal"},
+    {"sensors.noise_sigma_m": 0.01},
+    {"link.loss_probability": 0.1},
+])
+def test_batches_with_faults_or_the_literal_law_stay_on_the_general_kernel(sets) -> None:  # type: ignore[no-untyped-def]
+    b = build_batch([resolve(_sc("paper", **sets))] * 5)
+    assert not driver.tiles_apply(b)
+
+
+def test_small_batches_stay_on_the_general_kernel() -> None:
+    assert not driver.tiles_apply(build_batch([resolve(_sc("paper"))]))
+    assert driver.tiles_apply(build_batch([resolve(_sc("paper"))] * 4))
