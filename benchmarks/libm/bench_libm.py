@@ -1,6 +1,6 @@
-"""Speed and accuracy of the branch-free math in fmath.py against glibc (one run, one table).
+"""Speed and accuracy of ppcrl.core.libm against glibc (one run, one table).
 
-    .venv/bin/python benchmarks/simd/bench_fmath.py
+    .venv/bin/python benchmarks/libm/bench_libm.py
 
 Prints ns per element of a loop over 4,096 values (best of 7 × 200 calls), the largest
 relative and ulp error against glibc, whether the interpreted version gives the same bits,
@@ -8,17 +8,13 @@ and whether the compiled loop contains packed-double (ymm/zmm) instructions.
 """
 
 import math
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from numba import njit
 
-sys.path.insert(0, str(Path(__file__).parent))
-import fmath as F
-
 from ppcrl.bench.pure import pure
+from ppcrl.core import libm as F
 
 N = 4096
 
@@ -73,7 +69,7 @@ def main() -> None:
         tc, tm = _best_ns(kc, x, out), _best_ns(km, x, out_ref)
         rel = np.max(np.abs(out - out_ref) / np.maximum(np.abs(out_ref), 1e-300))
         ulp = np.max(np.abs(out - out_ref) / np.spacing(np.abs(out_ref)))
-        same = np.array_equal([pure(custom)(float(v)) for v in x[:400]], out[:400])
+        same = np.array_equal([pure(custom, exact=True)(float(v)) for v in x[:400]], out[:400])
         print(f"{name:6} {tc:10.2f} {tm:8.2f} {rel:9.2e} {ulp:8.1f} {same!s:7} {_vectorized(kc)}")
     y, x = rng.uniform(-30, 30, N), rng.uniform(-30, 30, N)
     kc, km = _loop2(F.atan2), _loop2(njit(lambda a, b: math.atan2(a, b)))
@@ -81,9 +77,9 @@ def main() -> None:
     tc, tm = _best_ns(kc, y, x, out), _best_ns(km, y, x, out_ref)
     rel = np.max(np.abs(out - out_ref) / np.maximum(np.abs(out_ref), 1e-300))
     ulp = np.max(np.abs(out - out_ref) / np.spacing(np.abs(out_ref)))
-    same = np.array_equal([pure(F.atan2)(float(a), float(b)) for a, b in zip(y[:400], x[:400],
-                                                                             strict=True)],
-                          out[:400])
+    py_atan2 = pure(F.atan2, exact=True)
+    pairs = zip(y[:400], x[:400], strict=True)
+    same = np.array_equal([py_atan2(float(a), float(b)) for a, b in pairs], out[:400])
     print(f"{'atan2':6} {tc:10.2f} {tm:8.2f} {rel:9.2e} {ulp:8.1f} {same!s:7} {_vectorized(kc)}")
 
 
