@@ -101,3 +101,35 @@ def test_batches_with_faults_or_the_literal_law_stay_on_the_general_kernel(sets)
 def test_small_batches_stay_on_the_general_kernel() -> None:
     assert not driver.tiles_apply(build_batch([resolve(_sc("paper"))]))
     assert driver.tiles_apply(build_batch([resolve(_sc("paper"))] * 4))
+
+
+_HASH = """
+import hashlib, numpy as np, ppcrl
+from ppcrl.engine.batch import build_batch
+from ppcrl.engine.driver import run_batch
+from ppcrl.engine.setup import resolve
+runs = [resolve(ppcrl.load_scenario("paper", {"sim.duration": 0.3, "sim.seed": s}))
+        for s in range(8)]
+b = build_batch(runs)
+raw = run_batch(b, log_every=1)
+h = hashlib.sha256()
+for a in (*b.state, *b.acc, raw.log):
+    h.update(np.ascontiguousarray(a).tobytes())
+print(raw.tile_share, h.hexdigest())
+"""
+
+
+def test_vector_width_does_not_change_bits(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for width, cache in (("512", "a"), ("256", "b")):
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CPU_FEATURES"}
+        env.update(NUMBA_CACHE_DIR=str(tmp_path / cache), PPCRL_VECTOR_WIDTH=width)
+        res = subprocess.run([sys.executable, "-c", _HASH], env=env, capture_output=True,
+                             text=True, check=True)
+        out.append(res.stdout.split())
+    assert out[0][0] == out[1][0] == "1.0"
+    assert out[0][1] == out[1][1]
