@@ -181,9 +181,10 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
     ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
     uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
     uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
-    v_cmd, psi_cmd, th_cmd = velocity_command_cs(
-        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, p[L.ETA_NOM, i], p, i
-    )
+    v_cmd, psi_cmd, th_cmd = velocity_command_scalar(
+        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi,
+        p[L.ALONG_MIN, i], p[L.ALONG_MAX, i], p[L.CROSS, i], p[L.VERT, i],
+        p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i] / p[L.ETA_NOM, i])
     return v_cmd, psi_cmd, th_cmd, s, ee * sa, e0, e1, e2, o0, o1, o2
 
 

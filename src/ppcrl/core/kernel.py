@@ -30,10 +30,10 @@ from numba import njit
 from ppcrl.core import layout as L
 from ppcrl.core.actor_critic import adaptive_step, learn_step_at
 from ppcrl.core.controller import (
-    actuator_limits,
     control_literal,
     control_position,
     leader_velocity,
+    limits_scalar,
     velocity_error_sq,
 )
 from ppcrl.core.disturbance import additive
@@ -251,8 +251,10 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                         kind, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2, lvx, lvy, lvz, ch, sh,
                         l3, v, psi, PH[i], CA, i, centres, widths, P, i, phi)
                 # actuator saturation and rate limits
-                v_cmd, psi_cmd, th_cmd = actuator_limits(
-                    v_cmd, psi_cmd, th_cmd, CMD[0, i], CMD[1, i], CMD[2, i], k > 0, P, i, dt)
+                v_cmd, psi_cmd, th_cmd = limits_scalar(
+                    v_cmd, psi_cmd, th_cmd, CMD[0, i], CMD[1, i], CMD[2, i], k > 0,
+                    P[L.CMD_V_MIN, i], P[L.CMD_V_MAX, i], P[L.CMD_PITCH_MAX, i],
+                    P[L.RATE_V, i], P[L.RATE_PSI, i], P[L.RATE_TH, i], dt)
                 CMD[0, i] = v_cmd
                 CMD[1, i] = psi_cmd
                 CMD[2, i] = th_cmd

@@ -74,7 +74,7 @@ GC, A2, GB, KA, KC = 22, 23, 24, 25, 26  # c, 2a², b, k_a, k_c
 VMIN, VMAX, PMAX, AMIN, AMAX, CRS, VRT = 28, 29, 30, 31, 32, 33, 34
 CVMIN, CVMAX, CPMAX, RV, RPSI, RTH = 35, 36, 37, 38, 39, 40
 PPC, RL, DECAY = 41, 42, 43  # kind ≠ NO_PPC, kind ≠ NO_RL (1.0/0.0), e^(−b dt)
-LEAD = 44  # leader packet (x, y, z, v, ψ, θ), 6 rows
+LEAD = 44  # leader packet (x, y, z, v, ψ, θ), 6 rows (ψ, θ unused: the course is in CH, SH)
 LVX, LVY, LVZ, CH, SH = 50, 51, 52, 53, 54  # leader velocity, cos/sin of its course
 WIND = 55  # 3 rows, wind of the run (m/s)
 W = 58  # 3 rows, position error ω (logged)
@@ -202,11 +202,12 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 rbuf[q + R_THT * T] = SEG[seg, L.SEG_PITCH, r]
             for rt in range(nrt):
                 _leader_velocity(rbuf, rt * NRR * T)
-            # the leader packet of each agent: its run's lane, copied
+            # the leader packet of each agent (what the control law reads of it: position,
+            # speed, velocity, course cos/sin): its run's lane, copied
             for li in range(m):
                 pa = pos[li]
                 q = rpos[li]
-                for c in range(6):
+                for c in range(4):
                     buf[pa + (LEAD + c) * T] = rbuf[q + (R_LS + c) * T]
                 for c in range(5):
                     buf[pa + (LVX + c) * T] = rbuf[q + (R_LV + c) * T]
