@@ -41,6 +41,7 @@ from ppcrl.core.funnel import transform
 from ppcrl.core.libm import exp, sin, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rng import normal, uniform
+from ppcrl.core.sample import error_terms
 
 #: Compile-time switches of the kernel variants (see `kernel_for`): a variant without
 #: faults or without the literal law leaves that code (and its compilation) out.
@@ -262,42 +263,16 @@ def _advance(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,
                 uu = velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz)
                 vcost = e0 * e0 + e1 * e1 + e2 * e2 + uu
                 # metrics on the true error (e reused when the measured error is the true one)
-                rmax = ACC[L.A_MAX_RATIO, i]
-                rmax_m = ACC[L.A_MAX_RATIO_MEAS, i]
-                w2s = 0.0
-                was = 0.0
-                e2s = 0.0
-                eas = 0.0
-                q2s = 0.0
-                qas = 0.0
-                viol = False
-                bad = False
-                for ax in range(3):
-                    if ax == 0:
-                        wm, zz, em = w0, z0, e0
-                    elif ax == 1:
-                        wm, zz, em = w1, z1, e1
-                    else:
-                        wm, zz, em = w2, z2, e2
-                    wt = S[ax, i] - LS[ax, r] - P[L.OFF + ax, i]
-                    q = wt / zz
-                    if wt == wm and kind != L.NO_PPC:
-                        et = em
-                    else:
-                        et, _, _ = transform(wt, zz)
-                    aq = abs(q)
-                    w2s += wt * wt
-                    was += abs(wt)
-                    e2s += et * et
-                    eas += abs(et)
-                    q2s += q * q
-                    qas += aq
-                    rmax = max(rmax, aq)
-                    rmax_m = max(rmax_m, abs(wm) / zz)
-                    if aq >= 1.0:
-                        viol = True
-                    if abs(wt) > mu_inf:
-                        bad = True
+                wt0 = S[0, i] - LS[0, r] - P[L.OFF, i]
+                wt1 = S[1, i] - LS[1, r] - P[L.OFF + 1, i]
+                wt2 = S[2, i] - LS[2, r] - P[L.OFF + 2, i]
+                ppc = kind != L.NO_PPC
+                et0 = e0 if wt0 == w0 and ppc else transform(wt0, z0)[0]
+                et1 = e1 if wt1 == w1 and ppc else transform(wt1, z1)[0]
+                et2 = e2 if wt2 == w2 and ppc else transform(wt2, z2)[0]
+                w2s, was, e2s, eas, q2s, qas, rmax, rmax_m, viol, bad = error_terms(
+                    wt0, wt1, wt2, w0, w1, w2, z0, z1, z2, et0, et1, et2, mu_inf,
+                    ACC[L.A_MAX_RATIO, i], ACC[L.A_MAX_RATIO_MEAS, i])
                 ACC[L.A_MAX_RATIO, i] = rmax
                 ACC[L.A_MAX_RATIO_MEAS, i] = rmax_m
                 ACC[L.A_W2, i] += w2s

@@ -46,6 +46,7 @@ from ppcrl.core.funnel import transform
 from ppcrl.core.libm import exp, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rbf import node3, node_gain
+from ppcrl.core.sample import error_terms
 
 #: lanes per tile (a compile-time constant: it is what makes row distances known)
 T = 64
@@ -437,35 +438,9 @@ def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped
         tb[(E + 2) * T + l] = e2
         # metrics on the true error, which is the measured one here (no sensor faults); the
         # true error's transform is et (the controller's e unless the kind is NO_PPC)
-        rmax = tb[(ACC + L.A_MAX_RATIO) * T + l]
-        rmax_m = tb[(ACC + L.A_MAX_RATIO_MEAS) * T + l]
-        w2s = 0.0
-        was = 0.0
-        e2s = 0.0
-        eas = 0.0
-        q2s = 0.0
-        qas = 0.0
-        viol = False
-        bad = False
-        for ax in range(3):
-            if ax == 0:
-                wt, zz, et = w0, z0, et0
-            elif ax == 1:
-                wt, zz, et = w1, z1, et1
-            else:
-                wt, zz, et = w2, z2, et2
-            q = wt / zz
-            aq = abs(q)
-            w2s += wt * wt
-            was += abs(wt)
-            e2s += et * et
-            eas += abs(et)
-            q2s += q * q
-            qas += aq
-            rmax = max(rmax, aq)
-            rmax_m = max(rmax_m, aq)  # |ω|/ζ = |ω/ζ| exactly
-            viol = viol or aq >= 1.0
-            bad = bad or abs(wt) > mu_inf
+        w2s, was, e2s, eas, q2s, qas, rmax, rmax_m, viol, bad = error_terms(
+            w0, w1, w2, w0, w1, w2, z0, z1, z2, et0, et1, et2, mu_inf,
+            tb[(ACC + L.A_MAX_RATIO) * T + l], tb[(ACC + L.A_MAX_RATIO_MEAS) * T + l])
         tb[(ACC + L.A_MAX_RATIO) * T + l] = rmax
         tb[(ACC + L.A_MAX_RATIO_MEAS) * T + l] = rmax_m
         tb[(ACC + L.A_W2) * T + l] += w2s
