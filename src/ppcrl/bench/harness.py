@@ -9,7 +9,8 @@ Definitions (all on the default ppc-rl controller, dt = 0.01 s, logging off unle
 - accuracy_vs_solve_ivp_m: largest |engine − solve_ivp| over the followers' positions at
   the end of the horizon (60 s; 5 s with --quick).
 - throughput: batches of paper runs (agents = runs × 4), logging off; agent-steps per
-  second from the engine's wall time (best of up to 3 runs). peak_bytes_per_agent is the
+  second from the engine's wall time (best of 3 runs; 1 with --quick above 1,024
+  agents). peak_bytes_per_agent is the
   engine's peak memory while it runs a built batch, the batch's arrays included (array
   bytes held plus the tracemalloc peak of `run_batch`, see `measure_throughput`), divided
   by the agents; build_peak_bytes_per_agent is the tracemalloc peak of `build_batch`
@@ -109,7 +110,7 @@ def _held_bytes(batch: Any) -> int:
 
 
 def measure_throughput(agents: int, agent_steps: float, min_steps: int,
-                       trace_build: bool) -> dict[str, Any]:
+                       trace_build: bool, extra_runs: int = 2) -> dict[str, Any]:
     """Throughput and peak memory of batches of paper runs with `agents` followers in all.
 
     Peak memory of the engine = max(arrays held before padding + the largest padded copy,
@@ -123,7 +124,7 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     steps = max(min_steps, min(6000, int(agent_steps / agents)))
     r = _paper(steps * 0.01)
     best = math.inf
-    for _ in range(2 if agents <= 1024 else 0):
+    for _ in range(extra_runs):
         best = min(best, run_batch(build_batch([r] * runs), log_every=0).wall_time_s)
     share = 0.0
     build_peak: float | None = None
@@ -219,7 +220,8 @@ def measure(quick: bool, console: Console) -> dict[str, Any]:
     for n in AGENTS:
         with console.status(f"throughput, {n} agents"):
             thr.append(measure_throughput(n, 2e6 if quick else 2e7, 100 if quick else 150,
-                                          trace_build=not quick or n <= 16384))
+                                          trace_build=not quick or n <= 16384,
+                                          extra_runs=0 if quick and n > 1024 else 2))
         lap(f"throughput_{n}")
     res["throughput"] = thr
     res["ratio_vs_naive"] = {str(x["agents"]): res["naive_agent_step_seconds"] /
