@@ -43,11 +43,9 @@ def structure_key(r: Resolved) -> tuple:
             r.widths.tobytes(), r.kind == "literal")
 
 
-def _agent_params(r: Resolved, run: int) -> tuple[np.ndarray, np.ndarray]:
+def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> None:
+    """Fill the (zeroed) columns P (NP, m), IP (NI, m) of run `run`'s m followers."""
     sc = r.scenario
-    m = r.count
-    P = np.zeros((L.NP, m))
-    IP = np.zeros((L.NI, m), dtype=np.int64)
     ctl, env, act, sen, link = sc.controller, sc.envelope, sc.actuators, sc.sensors, sc.link
     eta = np.array(sc.autopilot.eta, dtype=float)
     P[L.OFF:L.OFF + 3] = r.offsets.T
@@ -83,7 +81,6 @@ def _agent_params(r: Resolved, run: int) -> tuple[np.ndarray, np.ndarray]:
     meas = sen.noise_sigma_m > 0 or any(sen.bias_m) or sen.drift_sigma_m > 0 or sen.delay_s > 0
     IP[L.MEAS_ON] = int(meas)
     IP[L.EXTRAP] = int(link.extrapolate)
-    return P, IP
 
 
 Segments = list[tuple[float, float, float, float]]
@@ -120,34 +117,37 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
             "layout or literal/other controller kind")
     first = runs[0]
     dt, steps = first.scenario.sim.dt, first.steps
-    ps, ips, rps, rips, segs_all = [], [], [], [], []
+    # the batch arrays are allocated whole and filled run by run (no per-run copies to
+    # concatenate: the build's peak memory stays close to the arrays it returns)
+    n = sum(r.count for r in runs)
+    nodes = first.actor0.shape[1]
+    P = np.zeros((L.NP, n))
+    IP = np.zeros((L.NI, n), dtype=np.int64)
+    S = np.empty((6, n))
+    CA = np.empty((nodes, 3, n))
+    CC = np.empty((nodes, 3, n))
+    PH = np.empty(n)
+    rps, rips, segs_all = [], [], []
     col = 0
     for j, r in enumerate(runs):
-        p, ip = _agent_params(r, j)
+        c0, c1 = col, col + r.count
+        _fill_agent_params(P[:, c0:c1], IP[:, c0:c1], r, j)
+        S[:, c0:c1] = r.init.T
+        CA[:, :, c0:c1] = r.actor0.T[:, None, :]
+        CC[:, :, c0:c1] = r.critic0.T[:, None, :]
+        PH[c0:c1] = r.scenario.controller.psi_hat0
         rp, rip, segs = _run_params(r)
         rip[L.R_FIRST] = col
-        col += r.count
-        ps.append(p)
-        ips.append(ip)
+        col = c1
         rps.append(rp)
         rips.append(rip)
         segs_all.append(segs)
-    P = np.ascontiguousarray(np.concatenate(ps, axis=1))
-    IP = np.ascontiguousarray(np.concatenate(ips, axis=1))
     RP = np.ascontiguousarray(np.stack(rps, axis=1))
     RIP = np.ascontiguousarray(np.stack(rips, axis=1))
     nseg = max(len(s) for s in segs_all)
     SEG = np.zeros((nseg, 4, len(runs)))
     for j, segs in enumerate(segs_all):
         SEG[: len(segs), :, j] = np.array(segs)
-    n = col
-    init = np.concatenate([r.init for r in runs], axis=0)
-    S = np.ascontiguousarray(init.T)
-    CA = np.ascontiguousarray(
-        np.repeat(np.concatenate([r.actor0 for r in runs]).T[:, None, :], 3, axis=1))
-    CC = np.ascontiguousarray(
-        np.repeat(np.concatenate([r.critic0 for r in runs]).T[:, None, :], 3, axis=1))
-    PH = np.concatenate([np.full(r.count, r.scenario.controller.psi_hat0) for r in runs])
     CMD = S[3:6].copy()
     DRIFT = np.zeros((3, n))
     PKT = np.zeros((7, n))
