@@ -29,6 +29,18 @@ def _compiled(fn, arity):  # type: ignore[no-untyped-def]
     return loop2
 
 
+def _scalar(fn, arity=1):  # type: ignore[no-untyped-def]
+    """A Python-callable compiled wrapper (libm's functions have no Python wrapper)."""
+    if arity == 1:
+        return njit(lambda x: fn(x))
+    return njit(lambda y, x: fn(y, x))
+
+
+EXP, LOG, ASIN = _scalar(libm.exp), _scalar(libm.log), _scalar(libm.asin)
+ATAN2, SINCOS = _scalar(libm.atan2, 2), _scalar(libm.sincos)
+SIN, COS = _scalar(libm.sin), _scalar(libm.cos)
+
+
 def _ulp(got: np.ndarray, want: np.ndarray) -> float:
     return float(np.max(np.abs(got - want) / np.spacing(np.maximum(np.abs(want), 1e-300))))
 
@@ -59,18 +71,18 @@ def test_atan2_and_sincos() -> None:
     out = np.empty(N)
     _compiled(libm.atan2, 2)(y, x, out)
     assert _ulp(out, np.arctan2(y, x)) <= 2
-    s, c = libm.sincos(0.7)
-    assert (s, c) == (libm.sin(0.7), libm.cos(0.7))
+    s, c = SINCOS(0.7)
+    assert (s, c) == (SIN(0.7), COS(0.7))
     assert abs(s - math.sin(0.7)) <= 2 * math.ulp(s) and abs(c - math.cos(0.7)) <= 2 * math.ulp(c)
 
 
 def test_special_values() -> None:
-    assert libm.exp(0.0) == 1.0 and libm.exp(1e4) == math.inf and libm.exp(-1e4) == 0.0
-    assert math.isnan(libm.exp(math.nan))
-    assert libm.log(1.0) == 0.0 and libm.log(0.0) == -math.inf
-    assert math.isnan(libm.log(-1.0)) and math.isnan(libm.log(math.nan))
-    assert libm.asin(1.0) == pytest.approx(math.pi / 2, abs=1e-16)
-    assert libm.atan2(0.0, 0.0) == 0.0 and libm.atan2(0.0, -1.0) == pytest.approx(math.pi)
+    assert EXP(0.0) == 1.0 and EXP(1e4) == math.inf and EXP(-1e4) == 0.0
+    assert math.isnan(EXP(math.nan))
+    assert LOG(1.0) == 0.0 and LOG(0.0) == -math.inf
+    assert math.isnan(LOG(-1.0)) and math.isnan(LOG(math.nan))
+    assert ASIN(1.0) == pytest.approx(math.pi / 2, abs=1e-16)
+    assert ATAN2(0.0, 0.0) == 0.0 and ATAN2(0.0, -1.0) == pytest.approx(math.pi)
 
 
 @pytest.mark.parametrize("name", ["exp", "log", "sin", "cos", "asin"])
@@ -79,5 +91,6 @@ def test_interpreted_source_gives_the_compiled_bits(name: str) -> None:
     fn = getattr(libm, name)
     py = pure(fn, exact=True)
     assert py is not fn and py is not getattr(math, name)
-    assert [py(float(v)) for v in x] == [fn(float(v)) for v in x]
+    compiled = _scalar(fn)
+    assert [py(float(v)) for v in x] == [compiled(float(v)) for v in x]
     assert pure(fn) is getattr(math, name)  # the default baseline calls Python's math

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ppcrl.core.jit import jit, jit_inline
+from ppcrl.core.jit import jit, jit_inline, jit_internal
 from ppcrl.core.libm import exp
 
 
@@ -28,7 +28,7 @@ def learn_step(
     learn_step_at(phi, s, ca[:, :, None], cc[:, :, None], 0, k_a, k_c, dt)
 
 
-@jit_inline
+@jit_internal
 def _learn_delta(a_comp, c_comp, inv, ea, ec):  # type: ignore[no-untyped-def]
     """Weight increments along φ for one column: components A, C along u = φ/‖φ‖ move to
     A' = (A − C) e^(−k_a s dt) + C', C' = C e^(−k_c s dt); returns (A' − A, C' − C)/‖φ‖."""
@@ -39,7 +39,7 @@ def _learn_delta(a_comp, c_comp, inv, ea, ec):  # type: ignore[no-untyped-def]
     return (a_new - a_comp) * inv, (c_new - c_comp) * inv
 
 
-@jit_inline
+@jit_internal
 def learn_step_at(
     phi: np.ndarray, s: float, ca: np.ndarray, cc: np.ndarray, col: int, k_a: float,
     k_c: float, dt: float,

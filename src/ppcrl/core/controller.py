@@ -18,12 +18,12 @@ import math
 from ppcrl.core import layout as L
 from ppcrl.core.frame import wrap
 from ppcrl.core.funnel import transform
-from ppcrl.core.jit import jit, jit_inline
+from ppcrl.core.jit import jit, jit_internal
 from ppcrl.core.libm import asin, atan2, sincos
 from ppcrl.core.rbf import basis, basis3
 
 
-@jit_inline
+@jit_internal
 def leader_velocity(lv, lpsi, lth):  # type: ignore[no-untyped-def]
     """Inertial velocity (m/s) of a leader state with speed lv, course lpsi, pitch lth."""
     sth, cth = sincos(lth)
@@ -44,7 +44,7 @@ def velocity_command(ux, uy, uz, lvx, lvy, lvz, lpsi, lv,  # type: ignore[no-unt
     return velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, eta_v, p, i)
 
 
-@jit_inline
+@jit_internal
 def velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv,  # type: ignore[no-untyped-def]
                         v, psi, eta_v, p, i):
     """`velocity_command` with the leader heading given as ch = cos ψ_r, sh = sin ψ_r."""
@@ -54,7 +54,7 @@ def velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv,  # type: ignore[n
         p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i] / eta_v)
 
 
-@jit_inline
+@jit_internal
 def velocity_command_scalar(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyped-def]
                             lv, v, psi, along_min, along_max, cross_max, vert_max,
                             v_min, v_max, pitch_max, speed_gain):
@@ -141,7 +141,7 @@ def control(kind, w, zeta, zeta_dot, leader, v, psi, th,  # type: ignore[no-unty
     return v_cmd, psi_cmd, th_cmd, s, drive
 
 
-@jit_inline
+@jit_internal
 def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-def]
                      zd0, zd1, zd2, lvx, lvy, lvz, ch, sh, lv, v, psi,
                      psi_hat, ca, col, centres, widths, p, i, phi):
@@ -188,7 +188,7 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
     return v_cmd, psi_cmd, th_cmd, s, ee * sa, e0, e1, e2, o0, o1, o2
 
 
-@jit_inline
+@jit_internal
 def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):  # type: ignore[no-untyped-def]
     """UᵀU (m²/s²), U = commanded velocity (v*, ψ*, θ*) minus the leader velocity used."""
     sth, cth = sincos(th_cmd)
@@ -199,14 +199,14 @@ def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):  # type: ignore[no
     return ux * ux + uy * uy + uz * uz
 
 
-@jit_inline
+@jit_internal
 def correction(e, nu, gain, o, w, zd, z, ppc):  # type: ignore[no-untyped-def]
     """One axis of U_p: −ν (gain·e + ½(χ̂_aᵀφ)) plus, with PPC, the feed-forward ω ζ̇/ζ."""
     u = -nu * (gain * e + 0.5 * o)
     return u + w * zd / z if ppc else u
 
 
-@jit_inline
+@jit_internal
 def actuator_limits(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: ignore[no-untyped-def]
                     rate_limited, p, i, dt):
     """Actuator saturation, then (when rate_limited, i.e. after the first step) rate limits
@@ -216,7 +216,7 @@ def actuator_limits(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: 
                          p[L.RATE_V, i], p[L.RATE_PSI, i], p[L.RATE_TH, i], dt)
 
 
-@jit_inline
+@jit_internal
 def limits_scalar(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: ignore[no-untyped-def]
                   rate_limited, v_lo, v_hi, pitch_max, rate_v, rate_psi, rate_th, dt):
     """`actuator_limits` with the limits as scalars (rows CMD_V_MIN … RATE_TH of P)."""

@@ -14,10 +14,16 @@ jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 #: caller (LLVM alwaysinline): for functions that allocate nothing and sit in a kernel's
 #: inner loop. Inlined scalar callees are what lets LLVM vectorize the tile kernel's lane
 #: loops; without reference counting, array arguments cost no atomic operations (on
-#: counters shared by all threads).
+#: counters shared by all threads). Callable from Python (the equations users call).
 jit_inline = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
                   _nrt=False, forceinline=True)
 
+#: `jit_inline` for internal helpers that only compiled code calls: no CPython or C
+#: wrapper is generated, which takes about a fifth off a cold compile (≈ 25 functions).
+#: From Python, call their `.py_func`.
+jit_internal = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
+                    _nrt=False, forceinline=True, no_cpython_wrapper=True,
+                    no_cfunc_wrapper=True)
 
 def _install_core_cache_stamp() -> None:
     """Make every cached core function depend on all of `ppcrl.core`'s sources.

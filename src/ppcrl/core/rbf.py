@@ -6,7 +6,7 @@ takes the division out of the per-step work; every path uses these functions.
 
 import numpy as np
 
-from ppcrl.core.jit import jit, jit_inline
+from ppcrl.core.jit import jit, jit_internal
 from ppcrl.core.libm import exp
 
 
@@ -25,13 +25,13 @@ def basis(e: np.ndarray, centres: np.ndarray, widths: np.ndarray, out: np.ndarra
     return s
 
 
-@jit_inline
+@jit_internal
 def node_gain(width: float) -> float:
     """g_j = −1/(2 b_j²) for a node of width b_j."""
     return -1.0 / (2.0 * width * width)
 
 
-@jit_inline
+@jit_internal
 def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float,
           gain: float) -> float:
     """φ_j for d = 3: one node with centre (c0, c1, c2) and gain g_j = `node_gain(b_j)`."""
@@ -45,7 +45,7 @@ def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float,
     return exp(d2 * gain)
 
 
-@jit_inline
+@jit_internal
 def basis3(e0: float, e1: float, e2: float, centres: np.ndarray, widths: np.ndarray,
            out: np.ndarray) -> float:
     """`basis` for d = 3 with e given as scalars (the same sums in the same order)."""

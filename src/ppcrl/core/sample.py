@@ -1,9 +1,9 @@
 """Per-sample error statistics the kernels accumulate into the metrics (`ppcrl.metrics`)."""
 
-from ppcrl.core.jit import jit_inline
+from ppcrl.core.jit import jit_internal
 
 
-@jit_inline
+@jit_internal
 def error_terms(w0, w1, w2, m0, m1, m2, z0, z1, z2,  # type: ignore[no-untyped-def]
                 e0, e1, e2, mu_inf, rmax, rmax_m):
     """Sums over the three axes of one sample's ω², |ω|, e², |e|, q², |q| (q = ω/ζ).

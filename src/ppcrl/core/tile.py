@@ -58,8 +58,10 @@ MIN_AGENTS = 16
 #: (a compile-time constant, so that the loops over nodes unroll inside the lane loops)
 NN = 7
 
-#: the lane loops and copies: compiled apart, allocate nothing, no reference counting
-_lanes = njit(cache=True, nogil=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
+#: the lane loops and copies: compiled apart, allocate nothing, no reference counting, no
+#: Python wrapper (only the kernel calls them)
+_lanes = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: ignore[call-overload]
+              no_cpython_wrapper=True, no_cfunc_wrapper=True)
 _kernel = njit(cache=True, nogil=True, error_model="numpy")
 
 # ---- rows of a tile (per lane) ----
