@@ -98,6 +98,20 @@ def test_batches_with_faults_or_the_literal_law_stay_on_the_general_kernel(sets)
     assert not driver.tiles_apply(b)
 
 
+def test_large_formations_use_tiles_only_between_sparse_separation_checks() -> None:
+    # 70 followers: separation by k-d tree between chunks of separation_every steps
+    sets = {"followers.pattern.count": 70, "disturbance.kind": "none", "sim.duration": 0.4}
+    for every, share in ((1, 0.0), (20, 1.0)):
+        runs = [resolve(_sc("vee-manoeuvre", **sets, **{"sim.separation_every": every}))]
+        res = []
+        for tiles in (True, False):
+            b = build_batch(runs)
+            raw = run_batch(b, log_every=5, separation_every=every, use_tiles=tiles)
+            assert raw.tile_share == (share if tiles else 0.0)
+            res.append(_arrays(b, raw))
+        assert _same(*res)
+
+
 def test_small_batches_stay_on_the_general_kernel() -> None:
     assert not driver.tiles_apply(build_batch([resolve(_sc("paper"))]))
     assert driver.tiles_apply(build_batch([resolve(_sc("paper"))] * 4))

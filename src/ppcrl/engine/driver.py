@@ -23,6 +23,8 @@ from ppcrl.core.tile import tiles_for
 from ppcrl.engine.batch import Batch
 
 SEP_EXACT_MAX = 64
+#: shortest chunk (steps) worth the tile kernel's copy of a group in and out of its buffers
+TILE_MIN_CHUNK = 16
 PARALLEL_MIN_AGENTS = 64
 #: agents per run group (the unit of cache blocking and of parallel work)
 GROUP_AGENTS = 256
@@ -199,7 +201,10 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
     exact = max_m <= SEP_EXACT_MAX
     steady_from = int(np.ceil((1.0 - batch.runs[0].scenario.sim.steady_fraction) * n))
     kernel = choose_kernel(batch)
-    tiles = use_tiles and tiles_apply(batch)
+    chunk = separation_every if not exact else max(1, min(n + 1, 500))
+    # large formations check separation between chunks: short chunks stay on the general
+    # kernel, which needs no copy in and out
+    tiles = use_tiles and tiles_apply(batch) and chunk >= min(TILE_MIN_CHUNK, n + 1)
     workers = worker_count(batch.n_agents, parallel)
     target = max(1, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
     if tiles:
@@ -207,7 +212,6 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
     groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
     pieces = _split(groups, RIP, 4 * workers if workers > 1 else 1)
     pool = ThreadPoolExecutor(workers) if len(pieces) > 1 else None
-    chunk = separation_every if not exact else max(1, min(n + 1, 500))
     t0 = time.perf_counter()
     tiled = 0
     pieces_done = 0
