@@ -5,10 +5,12 @@ import numpy as np
 import pytest
 
 import ppcrl
+from ppcrl.core import layout as L
 from ppcrl.core import tile
+from ppcrl.core.kernel import run_groups
 from ppcrl.engine import driver
 from ppcrl.engine.batch import build_batch
-from ppcrl.engine.driver import run_batch
+from ppcrl.engine.driver import padded, run_batch
 from ppcrl.engine.setup import resolve
 
 
@@ -48,7 +50,7 @@ def test_every_controller_kind_wind_and_manoeuvre_give_the_general_bits() -> Non
                                   "sim.duration": 12.0})  # turns from t = 10 s
     runs = [resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 12.0}), kind)
             for s, kind in enumerate(["ppc-rl", "no-rl", "no-ppc", "ppc-rl", "no-rl"])]
-    runs += [resolve(vee)] * 3  # 6 followers per run: runs straddle tiles
+    runs += [resolve(vee)] * 3  # 6 followers per run
     b = build_batch(runs)
     assert driver.tiles_apply(b) and b.n_agents == 38  # one tile, 26 lanes of padding
     fast, general = _both(runs)
@@ -56,9 +58,52 @@ def test_every_controller_kind_wind_and_manoeuvre_give_the_general_bits() -> Non
 
 
 def test_many_tiles_and_threads_give_the_general_bits() -> None:
+    # 280 agents: groups of 66+ agents, so runs straddle tiles
     runs = [resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 0.6})) for s in range(70)]
     fast, general = _both(runs, log_every=7)
     assert _same(fast, general)
+
+
+def test_more_runs_than_lanes_in_a_group() -> None:
+    # 150 one-follower runs on one thread: one group, its leaders in three run tiles
+    sc = _sc("vee-manoeuvre", **{"followers.pattern.count": 1, "disturbance.kind": "none",
+                                 "sim.duration": 0.5})
+    runs = [resolve(sc)] * 150
+    res = []
+    for tiles in (True, False):
+        b = build_batch(runs)
+        raw = run_batch(b, log_every=3, parallel=False, use_tiles=tiles)
+        assert raw.tile_share == (1.0 if tiles else 0.0)
+        res.append(_arrays(b, raw))
+    assert _same(*res)
+
+
+def test_loss_limits_and_uneven_chunks_give_the_general_bits() -> None:
+    # actuator limits, b = 0, a width per node, one follower lost mid-run (its group then
+    # goes to the general kernel), steps in uneven chunks with log samples on the boundaries
+    sets = {"sim.duration": 1.0, "actuators.speed_rate": 2.0, "actuators.course_rate_deg_s": 20,
+            "actuators.pitch_max_deg": 5.0, "controller.b": 0.0,
+            "controller.rbf.width": [1.5, 2.0, 2.5, 2.0, 1.8, 2.2, 2.0]}
+    runs = [resolve(_sc("paper", **sets, **{"sim.seed": s})) for s in range(5)]
+    runs.append(resolve(_sc("paper", **sets, **{"faults.loss": [{"uav": 2, "time_s": 0.33}]})))
+    res = []
+    for tiles in (True, False):
+        b = build_batch(runs)
+        driver.pad_batch(b)
+        n, RIP = b.steps, b.params[3]
+        groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], 4 * 6)  # one group
+        log = padded(np.full((n // 3 + 1, L.NLOG_FIXED + 14, b.n_agents), np.nan))
+        llog = padded(np.full((n // 3 + 1, 6, b.n_runs), np.nan))
+        kern = driver.choose_kernel(b)
+        k, done = 0, 0
+        for k1 in (1, 8, 33, 34, 64, 97, n, n + 1):
+            args = (k, k1, n, b.dt, int(np.ceil(0.8 * n)), 3, 4, True, b.params, b.state, b.acc,
+                    (log, llog))
+            done += driver._advance(kern, tiles, args, groups)
+            k = k1
+        assert done == (3 if tiles else 0)  # the three chunks before the loss at step 33
+        res.append([*(np.array(a) for a in (*b.state, *b.acc)), np.array(log), np.array(llog)])
+    assert _same(*res)
 
 
 def test_divergence_hands_the_group_to_the_general_kernel() -> None:
@@ -120,7 +165,7 @@ def test_small_batches_stay_on_the_general_kernel() -> None:
 _HASH = """
 import hashlib, numpy as np, ppcrl
 from ppcrl.engine.batch import build_batch
-from ppcrl.engine.driver import run_batch
+from ppcrl.engine.driver import padded, run_batch
 from ppcrl.engine.setup import resolve
 runs = [resolve(ppcrl.load_scenario("paper", {"sim.duration": 0.3, "sim.seed": s}))
         for s in range(8)]

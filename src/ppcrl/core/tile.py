@@ -28,6 +28,7 @@ scalar functions in the core's order, which is why the bits match the general ke
 """
 
 import math
+import threading
 import types
 
 import numpy as np
@@ -568,6 +569,7 @@ def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
 _FUNCTIONS = ("_gather", "_scatter", "_control", "_integrate", "_log", "_leader_velocity",
               "_leader_step", "advance_tiles")
 _VARIANTS: dict = {}
+_BUILD_LOCK = threading.Lock()
 
 
 def tiles_for(nodes: int):  # type: ignore[no-untyped-def]
@@ -576,14 +578,20 @@ def tiles_for(nodes: int):  # type: ignore[no-untyped-def]
     Each variant's functions get their own names, hence their own entries in Numba's
     on-disk cache (keyed by the Python function, not by its globals).
     """
-    if nodes not in _VARIANTS:
-        glb = dict(globals())
-        glb["NN"] = int(nodes)
-        for name in _FUNCTIONS:
-            src = globals()[name]
-            fn = types.FunctionType(src.__code__, glb, f"{name}_n{nodes}")
-            fn.__qualname__ = f"{name}_n{nodes}"
-            fn.__doc__ = src.__doc__
-            glb[name] = (_kernel if name == "advance_tiles" else _lanes)(fn)
-        _VARIANTS[nodes] = glb["advance_tiles"]
+    with _BUILD_LOCK:  # the driver's threads may ask for a new variant at the same time
+        if nodes not in _VARIANTS:
+            _VARIANTS[nodes] = _build(int(nodes))
     return _VARIANTS[nodes]
+
+
+def _build(nodes: int):  # type: ignore[no-untyped-def]
+    """Compile-on-first-call copies of the tile functions with NN = nodes."""
+    glb = dict(globals())
+    glb["NN"] = nodes
+    for name in _FUNCTIONS:
+        src = globals()[name]
+        fn = types.FunctionType(src.__code__, glb, f"{name}_n{nodes}")
+        fn.__qualname__ = f"{name}_n{nodes}"
+        fn.__doc__ = src.__doc__
+        glb[name] = (_kernel if name == "advance_tiles" else _lanes)(fn)
+    return glb["advance_tiles"]
