@@ -29,6 +29,12 @@ def learn_step(
 
 
 @jit_internal
+def learn_factors(s, k_a, k_c, dt):  # type: ignore[no-untyped-def]
+    """(e^(−k_a s dt), e^(−k_c s dt), 1/‖φ‖) of the exact step for s = ‖φ‖² > 0."""
+    return exp(-k_a * s * dt), exp(-k_c * s * dt), 1.0 / math.sqrt(s)
+
+
+@jit_internal
 def _learn_delta(a_comp, c_comp, inv, ea, ec):  # type: ignore[no-untyped-def]
     """Weight increments along φ for one column: components A, C along u = φ/‖φ‖ move to
     A' = (A − C) e^(−k_a s dt) + C', C' = C e^(−k_c s dt); returns (A' − A, C' − C)/‖φ‖."""
@@ -51,9 +57,7 @@ def learn_step_at(
     """
     if s <= 0.0:
         return
-    ec = exp(-k_c * s * dt)
-    ea = exp(-k_a * s * dt)
-    inv = 1.0 / math.sqrt(s)
+    ea, ec, inv = learn_factors(s, k_a, k_c, dt)
     if ca.shape[1] == 3:
         # m = 3 (every controller kind): the same sums in the same order, the three columns
         # interleaved so that their dependency chains overlap

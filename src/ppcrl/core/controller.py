@@ -31,35 +31,18 @@ def leader_velocity(lv, lpsi, lth):  # type: ignore[no-untyped-def]
     return lv * cth * cpsi, lv * cth * spsi, lv * sth
 
 
-@jit
-def velocity_command(ux, uy, uz, lvx, lvy, lvz, lpsi, lv,  # type: ignore[no-untyped-def]
-                     v, psi, eta_v, p, i):
+@jit_internal
+def velocity_command(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyped-def]
+                     lv, v, psi, along_min, along_max, cross_max, vert_max,
+                     v_min, v_max, pitch_max, speed_gain):
     """Saturate U_p in the leader's heading frame and turn V_d = V_r + U_p into (v*, ψ*, θ*).
 
-    Along-track the commanded speed stays in [ALONG_MIN, ALONG_MAX]·v_r, cross-track and
-    vertical corrections within ±CROSS·v_r and ±VERT·v_r, which keeps V_d from pointing
-    backwards. Returns the commands and the saturated correction.
+    (lvx, lvy, lvz): leader velocity, ch, sh = cos, sin of its course ψ_r, lv its speed.
+    Along-track the commanded speed stays in [along_min, along_max]·v_r, cross-track and
+    vertical corrections within ±cross_max·v_r and ±vert_max·v_r, which keeps V_d from
+    pointing backwards (rows ALONG_MIN … PITCH_MAX of P); speed_gain = k_v/η_v is the speed
+    overdrive over the nominal speed rate.
     """
-    sh, ch = sincos(lpsi)
-    return velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, eta_v, p, i)
-
-
-@jit_internal
-def velocity_command_cs(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv,  # type: ignore[no-untyped-def]
-                        v, psi, eta_v, p, i):
-    """`velocity_command` with the leader heading given as ch = cos ψ_r, sh = sin ψ_r."""
-    return velocity_command_scalar(
-        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi,
-        p[L.ALONG_MIN, i], p[L.ALONG_MAX, i], p[L.CROSS, i], p[L.VERT, i],
-        p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i] / eta_v)
-
-
-@jit_internal
-def velocity_command_scalar(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyped-def]
-                            lv, v, psi, along_min, along_max, cross_max, vert_max,
-                            v_min, v_max, pitch_max, speed_gain):
-    """`velocity_command_cs` with the limits as scalars (rows ALONG_MIN … PITCH_MAX of P)
-    and speed_gain = k_v/η_v (the speed overdrive over the nominal speed rate)."""
     along = ux * ch + uy * sh
     cross = -ux * sh + uy * ch
     along = min(max(along, (along_min - 1.0) * lv), (along_max - 1.0) * lv)
@@ -181,7 +164,7 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
     ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
     uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
     uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
-    v_cmd, psi_cmd, th_cmd = velocity_command_scalar(
+    v_cmd, psi_cmd, th_cmd = velocity_command(
         ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi,
         p[L.ALONG_MIN, i], p[L.ALONG_MAX, i], p[L.CROSS, i], p[L.VERT, i],
         p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i] / p[L.ETA_NOM, i])

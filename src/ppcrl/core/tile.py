@@ -35,12 +35,12 @@ import numpy as np
 from numba import njit
 
 from ppcrl.core import layout as L
-from ppcrl.core.actor_critic import _learn_delta, adaptive_step
+from ppcrl.core.actor_critic import _learn_delta, adaptive_step, learn_factors
 from ppcrl.core.controller import (
     correction,
     leader_velocity,
     limits_scalar,
-    velocity_command_scalar,
+    velocity_command,
     velocity_error_sq,
 )
 from ppcrl.core.funnel import transform
@@ -411,7 +411,7 @@ def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped
         lvx = tb[LVX * T + l]
         lvy = tb[LVY * T + l]
         lvz = tb[LVZ * T + l]
-        v_cmd, psi_cmd, th_cmd = velocity_command_scalar(
+        v_cmd, psi_cmd, th_cmd = velocity_command(
             ux, uy, uz, lvx, lvy, lvz, tb[CH * T + l], tb[SH * T + l],
             tb[(LEAD + 3) * T + l], tb[V * T + l], tb[PSI * T + l],
             tb[AMIN * T + l], tb[AMAX * T + l],
@@ -495,9 +495,7 @@ def _integrate(buf, b, dt):  # type: ignore[no-untyped-def]
         tb[FIN * T + l] = nx + ny + nz + nv + npsi + nth + ph
         s = tb[SS * T + l]
         move = not s <= 0.0
-        ec = exp(-tb[KC * T + l] * s * dt)
-        ea = exp(-tb[KA * T + l] * s * dt)
-        inv = 1.0 / math.sqrt(s)
+        ea, ec, inv = learn_factors(s, tb[KA * T + l], tb[KC * T + l], dt)
         a0 = 0.0
         a1 = 0.0
         a2 = 0.0
