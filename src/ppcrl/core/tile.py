@@ -55,6 +55,9 @@ T = 64
 #: groups with fewer agents are left to the general kernel (mostly empty lanes otherwise)
 MIN_AGENTS = 16
 
+#: runs of at most this many agents (within one tile) get the vectorized exact separation
+SEP_LANES = 8
+
 #: RBF node count the functions below are compiled for; `tiles_for` sets it per variant
 #: (a compile-time constant, so that the loops over nodes unroll inside the lane loops)
 NN = 7
@@ -166,14 +169,39 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 for c in range(3):
                     RW[3 * h + c, r] = RP[L.WIND + c, r] + GUST[c, r]
         pos = np.empty(m, dtype=np.int64)
-        rpos = np.empty(m, dtype=np.int64)
-        for li in range(m):
-            pos[li] = _lane(li, nrow)
-            rpos[li] = _lane(IP[L.RUN, a_lo + li] - g0, NRR)
+        rq = np.empty(ntile * T, dtype=np.int64)  # run lane of each agent lane (padded)
+        for li in range(ntile * T):
+            i = a_lo + li if li < m else a_lo + (li // T) * T
+            rq[li] = _lane(IP[L.RUN, i] - g0, NRR)
+            if li < m:
+                pos[li] = _lane(li, nrow)
+        # exact separation, vectorized for runs of at most SEP_LANES agents inside one
+        # tile: each lane keeps the least squared distance to the next `ahead[lane]` lanes
+        # (the rest of its run) over the chunk's steps, and each run's R_SEP_MIN takes the
+        # square root of its lanes' minimum when the chunk ends. That is the general
+        # kernel's min over steps of √(min over pairs) exactly: √ is monotonic and
+        # correctly rounded, and a minimum does not depend on order. Other runs pair up
+        # agent by agent every step.
+        ahead = np.zeros(ntile * T, dtype=np.int64)
+        lanes_sep = np.zeros(g1 - g0, dtype=np.bool_)
+        reach = 0
+        for r in range(g0, g1):
+            first = RIP[L.R_FIRST, r] - a_lo
+            cnt = RIP[L.R_COUNT, r]
+            if cnt <= SEP_LANES and first // T == (first + cnt - 1) // T:
+                lanes_sep[r - g0] = True
+                reach = max(reach, cnt - 1)
+                for a in range(cnt):
+                    ahead[first + a] = cnt - 1 - a
+        sepm = np.full(ntile * T, math.inf)
         k_done = k1 - 1
         for k in range(k0, k1):
             t = k * dt
             logging = log_every > 0 and k % log_every == 0
+            sep_due = sep_exact and k % sep_every == 0
+            if sep_due and reach > 0:
+                for tl in range(ntile):
+                    _separation(buf, tl * nrow * T, ahead, sepm, tl * T, reach)
             # ---- (1) per run: leader history and log, exact separation, leader targets
             for r in range(g0, g1):
                 q = _lane(r - g0, NRR)
@@ -184,9 +212,8 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                         LLOG[k // log_every, c, r] = rbuf[q + (R_LS + c) * T]
                 first = RIP[L.R_FIRST, r] - a_lo
                 last = first + RIP[L.R_COUNT, r]
-                if sep_exact and k % sep_every == 0:
-                    # min of squared distances, one square root: sqrt is monotonic and
-                    # correctly rounded, so this is the minimum of the distances exactly
+                if sep_due and not lanes_sep[r - g0]:
+                    # min of squared distances, one square root (as above)
                     best2 = math.inf
                     for a in range(first, last):
                         pa = pos[a]
@@ -208,16 +235,10 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 _leader_velocity(rbuf, rt * NRR * T)
             # the leader packet of each agent (what the control law reads of it: position,
             # speed, velocity, course cos/sin): its run's lane, copied
-            for li in range(m):
-                pa = pos[li]
-                q = rpos[li]
-                for c in range(4):
-                    buf[pa + (LEAD + c) * T] = rbuf[q + (R_LS + c) * T]
-                for c in range(5):
-                    buf[pa + (LVX + c) * T] = rbuf[q + (R_LV + c) * T]
             # ---- (2) per tile of agents
             for tl in range(ntile):
                 b0 = tl * nrow * T
+                _packet(buf, b0, rbuf, rq, tl * T)
                 _control(buf, b0, t, k, k > 0, k >= steady_from, dt)
                 if logging:
                     _log(buf, b0, min(T, m - tl * T), nodes, LOG, k // log_every, a_lo + tl * T)
@@ -227,12 +248,15 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 continue
             # ---- (3) per run: divergence, leader step
             diverged = False
-            for li in range(m):
-                if not math.isfinite(buf[pos[li] + FIN * T]):
-                    r = IP[L.RUN, a_lo + li]
-                    ALIVE[a_lo + li] = -1.0
-                    RACC[L.R_DIV_STEP, r] = k + 1
-                    diverged = True
+            for tl in range(ntile):
+                if _finite(buf, tl * nrow * T):
+                    continue
+                for li in range(tl * T, min(m, tl * T + T)):
+                    if not math.isfinite(buf[pos[li] + FIN * T]):
+                        r = IP[L.RUN, a_lo + li]
+                        ALIVE[a_lo + li] = -1.0
+                        RACC[L.R_DIV_STEP, r] = k + 1
+                        diverged = True
             for rt in range(nrt):
                 _leader_step(rbuf, rt * NRR * T, dt)
             if diverged:
@@ -243,8 +267,49 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             q = _lane(r - g0, NRR)
             for c in range(6):
                 LS[c, r] = rbuf[q + (R_LS + c) * T]
+            if lanes_sep[r - g0]:
+                first = RIP[L.R_FIRST, r] - a_lo
+                best2 = math.inf
+                for a in range(first, first + RIP[L.R_COUNT, r]):
+                    best2 = min(best2, sepm[a])
+                RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
         _scatter(buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt)
     return resume
+
+
+def _packet(buf, b, rbuf, rq, o):  # type: ignore[no-untyped-def]
+    """One lane loop: each lane's leader packet (position, speed, velocity, course cos/sin:
+    what the control law reads of the leader), copied from its run's lane (rq[o + l])."""
+    tb = buf[b:b + NODES * T]
+    for l in range(T):
+        q = rq[o + l]
+        for c in range(4):
+            tb[(LEAD + c) * T + l] = rbuf[q + (R_LS + c) * T]
+        for c in range(5):
+            tb[(LVX + c) * T + l] = rbuf[q + (R_LV + c) * T]
+
+
+def _separation(buf, b, ahead, sepm, o, reach):  # type: ignore[no-untyped-def]
+    """Lane loops: sepm[o + l] becomes the least of itself and the squared distances from
+    lane l to lanes l + 1 … l + ahead[o + l]; `reach` ≥ every ahead[·] of the tile."""
+    tb = buf[b:b + 4 * T]
+    for d in range(1, reach + 1):
+        for l in range(T):
+            # lanes past the tile's end read the next row's start: masked below
+            dx = tb[X * T + l] - tb[X * T + l + d]
+            dy = tb[Y * T + l] - tb[Y * T + l + d]
+            dz = tb[Z * T + l] - tb[Z * T + l + d]
+            d2 = dx * dx + dy * dy + dz * dz
+            best = sepm[o + l]
+            sepm[o + l] = d2 if d <= ahead[o + l] and d2 < best else best
+
+
+def _finite(buf, b):  # type: ignore[no-untyped-def]
+    """Whether every lane's finiteness probe (row FIN) of the tile at b is finite."""
+    bad = False
+    for l in range(T):
+        bad |= not math.isfinite(buf[b + FIN * T + l])
+    return not bad
 
 
 def _leader_velocity(rbuf, b):  # type: ignore[no-untyped-def]
@@ -565,7 +630,7 @@ def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
 
 
 _FUNCTIONS = ("_gather", "_scatter", "_control", "_integrate", "_log", "_leader_velocity",
-              "_leader_step", "advance_tiles")
+              "_leader_step", "_packet", "_separation", "_finite", "advance_tiles")
 _VARIANTS: dict = {}
 _BUILD_LOCK = threading.Lock()
 
