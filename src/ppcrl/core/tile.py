@@ -27,15 +27,23 @@ divergence check and one lane loop for the leaders' RK4 steps. Each loop applies
 scalar functions in the core's order, which is why the bits match the general kernel's.
 """
 
+import gc
 import math
+import os
+import subprocess
+import sys
 import threading
 import types
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof
+from numba.core import types as nbt
 
 from ppcrl.core import layout as L
 from ppcrl.core.actor_critic import _learn_delta, adaptive_step, learn_factors
+from ppcrl.core.address import address_of, by_address
 from ppcrl.core.controller import (
     correction,
     leader_velocity,
@@ -111,14 +119,34 @@ R_LV = 11  # leader velocity (3 rows), cos and sin of its course: same order as 
 NRR = 16
 
 
+_A = nbt.Array(nbt.float64, 1, "C")
+_IA = nbt.Array(nbt.int64, 1, "C")
+_I, _F, _B, _N = nbt.int64, nbt.float64, nbt.boolean, nbt.none
+#: the lane loops the kernel calls by address (`ppcrl.core.address`), with the argument
+#: and return types it calls them with: each is compiled once, on its own, not again
+#: inside the kernel
+_BY_ADDRESS = (("_control", (_A, _I, _F, _I, _B, _B, _F), _N), ("_integrate", (_A, _I, _F), _N),
+               ("_leader_velocity", (_A, _I), _N), ("_leader_step", (_A, _I, _F), _N),
+               ("_packet", (_A, _I, _A, _IA, _I), _N),
+               ("_separation", (_A, _I, _IA, _A, _I, _I), _N), ("_finite", (_A, _I), _B))
+#: the intrinsics advance_tiles calls them with: name_at(F, *args), F the addresses
+(_control_at, _integrate_at, _leader_velocity_at, _leader_step_at, _packet_at,
+ _separation_at, _finite_at) = (by_address(name, index, argtypes, restype)
+                                for index, (name, argtypes, restype) in enumerate(_BY_ADDRESS))
+
+
 def rows(nodes: int) -> int:
     """Rows of one tile for an RBF of `nodes` nodes."""
     return NODES + NB * nodes
 
 
 def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # type: ignore[no-untyped-def]
-                  params, state, acc, logs, groups):
-    """Advance steps k0 … k1−1 of each group; returns the resume step per group (see module)."""
+                  params, state, acc, logs, groups, F):
+    """Advance steps k0 … k1−1 of each group; returns the resume step per group (see module).
+
+    F: the addresses of the compiled lane loops (`_BY_ADDRESS` order; `tiles_for` passes
+    them): the kernel calls them through these instead of linking their code in.
+    """
     P, IP, RP, RIP, SEG, centres, widths = params
     S, CA, CC, PH_, CMD, _drift, PKT, ALIVE, _mh, LS, GUST, LH, RW = state
     ACC_, RACC = acc
@@ -201,7 +229,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             sep_due = sep_exact and k % sep_every == 0
             if sep_due and reach > 0:
                 for tl in range(ntile):
-                    _separation(buf, tl * nrow * T, ahead, sepm, tl * T, reach)
+                    _separation_at(F, buf, tl * nrow * T, ahead, sepm, tl * T, reach)
             # ---- (1) per run: leader history and log, exact separation, leader targets
             for r in range(g0, g1):
                 q = _lane(r - g0, NRR)
@@ -232,24 +260,24 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 rbuf[q + R_RATE * T] = SEG[seg, L.SEG_RATE, r]
                 rbuf[q + R_THT * T] = SEG[seg, L.SEG_PITCH, r]
             for rt in range(nrt):
-                _leader_velocity(rbuf, rt * NRR * T)
+                _leader_velocity_at(F, rbuf, rt * NRR * T)
             # the leader packet of each agent (what the control law reads of it: position,
             # speed, velocity, course cos/sin): its run's lane, copied
             # ---- (2) per tile of agents
             for tl in range(ntile):
                 b0 = tl * nrow * T
-                _packet(buf, b0, rbuf, rq, tl * T)
-                _control(buf, b0, t, k, k > 0, k >= steady_from, dt)
+                _packet_at(F, buf, b0, rbuf, rq, tl * T)
+                _control_at(F, buf, b0, t, k, k > 0, k >= steady_from, dt)
                 if logging:
                     _log(buf, b0, min(T, m - tl * T), nodes, LOG, k // log_every, a_lo + tl * T)
                 if k < n:
-                    _integrate(buf, b0, dt)
+                    _integrate_at(F, buf, b0, dt)
             if k >= n:
                 continue
             # ---- (3) per run: divergence, leader step
             diverged = False
             for tl in range(ntile):
-                if _finite(buf, tl * nrow * T):
+                if _finite_at(F, buf, tl * nrow * T):
                     continue
                 for li in range(tl * T, min(m, tl * T + T)):
                     if not math.isfinite(buf[pos[li] + FIN * T]):
@@ -258,7 +286,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                         RACC[L.R_DIV_STEP, r] = k + 1
                         diverged = True
             for rt in range(nrt):
-                _leader_step(rbuf, rt * NRR * T, dt)
+                _leader_step_at(F, rbuf, rt * NRR * T, dt)
             if diverged:
                 resume[g] = k + 1
                 k_done = k
@@ -629,32 +657,111 @@ def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
         LOG[j, 22, i] = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
 
 
-_FUNCTIONS = ("_gather", "_scatter", "_control", "_integrate", "_log", "_leader_velocity",
-              "_leader_step", "_packet", "_separation", "_finite", "advance_tiles")
+#: on a cold cache a helper process compiles these while this one compiles the rest
+#: (`ppcrl.core.precompile`); then they load from the cache
+APART = ("_control", "_integrate", "_leader_step")
+#: the helpers the kernel links in as usual (called once per chunk)
+_LINKED = ("_gather", "_scatter", "_log")
 _VARIANTS: dict = {}
 _BUILD_LOCK = threading.Lock()
 
 
-def tiles_for(nodes: int):  # type: ignore[no-untyped-def]
-    """The tile kernel compiled for an RBF of `nodes` nodes (compiled on first use, cached).
+def tiles_for(nodes: int) -> Callable[..., Any]:
+    """The tile kernel for an RBF of `nodes` nodes: `advance(*args, groups) -> resume`
+    (the arguments of `advance_tiles` without F). Compiled on first use, cached.
 
     Each variant's functions get their own names, hence their own entries in Numba's
     on-disk cache (keyed by the Python function, not by its globals).
     """
     with _BUILD_LOCK:  # the driver's threads may ask for a new variant at the same time
         if nodes not in _VARIANTS:
-            _VARIANTS[nodes] = _build(int(nodes))
+            _VARIANTS[nodes] = _Variant(int(nodes))
     return _VARIANTS[nodes]
 
 
-def _build(nodes: int):  # type: ignore[no-untyped-def]
+def compile_lanes(nodes: int, names: tuple[str, ...]) -> None:
+    """Compile (into the on-disk cache) the named lane loops of the `nodes` variant."""
+    v = _Variant(nodes)
+    for name, argtypes, restype in _BY_ADDRESS:
+        if name in names:
+            address_of(v.lanes[name], argtypes, restype)
+
+
+class _Variant:
     """Compile-on-first-call copies of the tile functions with NN = nodes."""
-    glb = dict(globals())
-    glb["NN"] = nodes
-    for name in _FUNCTIONS:
-        src = globals()[name]
-        fn = types.FunctionType(src.__code__, glb, f"{name}_n{nodes}")
-        fn.__qualname__ = f"{name}_n{nodes}"
-        fn.__doc__ = src.__doc__
-        glb[name] = (_kernel if name == "advance_tiles" else _lanes)(fn)
-    return glb["advance_tiles"]
+
+    def __init__(self, nodes: int) -> None:
+        glb = dict(globals())
+        glb["NN"] = nodes
+
+        def copy(name: str) -> types.FunctionType:
+            src = globals()[name]
+            fn = types.FunctionType(src.__code__, glb, f"{name}_n{nodes}")
+            fn.__qualname__ = f"{name}_n{nodes}"
+            fn.__doc__ = src.__doc__
+            return fn
+
+        for name in _LINKED:
+            glb[name] = _lanes(copy(name))
+        self.lanes = {name: _lanes(copy(name)) for name, _, _ in _BY_ADDRESS}
+        self.nodes = nodes
+        self.kernel = _kernel(copy("advance_tiles"))
+        self.addresses: tuple[int, ...] | None = None
+        self._lock = threading.Lock()
+
+    def __call__(self, *args: Any) -> Any:
+        if self.addresses is None:
+            with self._lock:
+                if self.addresses is None:
+                    self._prepare(args)
+        return self.kernel(*args, self.addresses)
+
+    def _prepare(self, args: tuple) -> None:
+        """Compile (or load) the lane loops and the kernel; on a cold cache with two or
+        more cores, a helper process compiles the `APART` loops meanwhile."""
+        helper = None
+        if _cores() > 1 and not _cached(self.lanes[APART[0]], _BY_ADDRESS[0][1]):
+            helper = _start_helper(self.nodes)
+        enabled = gc.isenabled()
+        gc.disable()  # the compiler makes many short-lived objects: ≈ 6 % faster
+        try:
+            addresses = {}
+            for name, argtypes, restype in _BY_ADDRESS:
+                if helper is None or name not in APART:
+                    addresses[name] = address_of(self.lanes[name], argtypes, restype)
+            width = len(_BY_ADDRESS)
+            self.kernel.compile((*(typeof(a) for a in args), nbt.UniTuple(_I, width)))
+            if helper is not None:
+                helper.wait()
+            for name, argtypes, restype in _BY_ADDRESS:
+                if name not in addresses:  # from the cache the helper filled (or compiled)
+                    addresses[name] = address_of(self.lanes[name], argtypes, restype)
+        finally:
+            if enabled:
+                gc.enable()
+        self.addresses = tuple(addresses[name] for name, _, _ in _BY_ADDRESS)
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _cached(dispatcher: Any, argtypes: tuple) -> bool:
+    """Whether Numba's on-disk cache holds `dispatcher` for `argtypes` (private API; if
+    it is not there, say yes: no helper process)."""
+    try:
+        return dispatcher._cache.load_overload(argtypes, dispatcher.targetctx) is not None
+    except AttributeError:  # pragma: no cover - another Numba layout
+        return True
+
+
+def _start_helper(nodes: int) -> subprocess.Popen | None:
+    try:
+        return subprocess.Popen([sys.executable, "-m", "ppcrl.core.precompile", str(nodes),
+                                 *APART], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:  # pragma: no cover - then this process compiles them itself
+        return None

@@ -1,0 +1,21 @@
+"""Run by the tile kernel on a cold cache: compile some lane loops into Numba's cache.
+
+    python -m ppcrl.core.precompile NODES NAME ...
+
+It runs while the process that started it compiles the rest, and writes the same cache
+entries that process would (same functions, same signatures, same NUMBA_CACHE_DIR), which
+it then loads. If this fails, that process compiles them itself.
+"""
+
+import sys
+
+
+def main(argv: list[str]) -> int:
+    from ppcrl.core.tile import compile_lanes
+
+    compile_lanes(int(argv[0]), tuple(argv[1:]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
