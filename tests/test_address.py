@@ -57,7 +57,7 @@ def test_address_of_checks_the_return_type() -> None:
 
 def test_the_helper_process_fills_the_cache_for_the_kernel(tmp_path: Path) -> None:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    subprocess.run([sys.executable, "-m", "ppcrl.core.precompile", "3", "_finite"],
+    subprocess.run([sys.executable, "-m", "ppcrl.core.precompile", "3", "64", "_finite"],
                    env=env, check=True, timeout=300)
     written = sorted(p.name for p in tmp_path.rglob("*.nbi"))
     assert any(n.startswith("tile._finite_n3-") for n in written)

@@ -99,7 +99,7 @@ def test_loss_limits_and_uneven_chunks_give_the_general_bits() -> None:
         for k1 in (1, 8, 33, 34, 64, 97, n, n + 1):
             args = (k, k1, n, b.dt, int(np.ceil(0.8 * n)), 3, 4, True, b.params, b.state, b.acc,
                     (log, llog))
-            done += driver._advance(kern, tiles, args, groups)
+            done += driver._advance(kern, tile.T if tiles else 0, args, groups)
             k = k1
         assert done == (3 if tiles else 0)  # the three chunks before the loss at step 33
         res.append([*(np.array(a) for a in (*b.state, *b.acc)), np.array(log), np.array(llog)])
@@ -119,7 +119,9 @@ def test_divergence_hands_the_group_to_the_general_kernel() -> None:
 
         raw = run_batch(b, log_every=10, use_tiles=tiles, progress=poke)
         res.append(_arrays(b, raw))
-        assert raw.tile_share == (0.5 if tiles else 0.0)  # first chunk whole, not the second
+        # 24 agents: tiles of SMALL_T = 8 lanes, three groups of two runs; the diverged
+        # run's group leaves the tile kernel for the second chunk, the other two do not
+        assert raw.tile_share == (5 / 6 if tiles else 0.0)
         assert b.acc[1][1, 1] == 501 and (b.acc[1][1, [0, 2, 3, 4, 5]] == -1).all()
     assert _same(*res)
 
@@ -157,9 +159,23 @@ def test_large_formations_use_tiles_only_between_sparse_separation_checks() -> N
         assert _same(*res)
 
 
-def test_small_batches_stay_on_the_general_kernel() -> None:
-    assert not driver.tiles_apply(build_batch([resolve(_sc("paper"))]))
-    assert driver.tiles_apply(build_batch([resolve(_sc("paper"))] * 4))
+def test_small_batches_take_one_vector_tiles_and_give_the_general_bits() -> None:
+    # a lone paper run (what `ppcrl run paper` simulates), a lone one-follower run, and a
+    # five-follower run whose agents straddle two 8-lane tiles
+    lone = [resolve(_sc("paper", **{"sim.duration": 3.0}))]
+    one = [resolve(_sc("vee-manoeuvre", **{"followers.pattern.count": 1,
+                                             "disturbance.kind": "none"}))]
+    five = [resolve(_sc("vee-manoeuvre", **{"followers.pattern.count": 5,
+                                              "disturbance.kind": "none"}))] * 2
+    for runs in (lone, one, five):
+        b = build_batch(runs)
+        assert driver.tiles_apply(b) and driver.tile_lanes(b) == tile.SMALL_T
+        fast, general = _both(runs)
+        assert _same(fast, general)
+    assert driver.tile_lanes(build_batch(lone * 16)) == tile.T  # 64 agents
+    assert tile.tiles_for(7, tile.SMALL_T) is not tile.tiles_for(7, tile.T)
+    with pytest.raises(ValueError, match="lanes: must be 64 or 8"):
+        tile.tiles_for(7, 16)
 
 
 _HASH = """

@@ -1,6 +1,6 @@
 """Run by the tile kernel on a cold cache: compile some lane loops into Numba's cache.
 
-    python -m ppcrl.core.precompile NODES NAME ...
+    python -m ppcrl.core.precompile NODES LANES NAME ...
 
 It runs while the process that started it compiles the rest, and writes the same cache
 entries that process would (same functions, same signatures, same NUMBA_CACHE_DIR), which
@@ -13,7 +13,7 @@ import sys
 def main(argv: list[str]) -> int:
     from ppcrl.core.tile import compile_lanes
 
-    compile_lanes(int(argv[0]), tuple(argv[1:]))
+    compile_lanes(int(argv[0]), int(argv[1]), tuple(argv[2:]))
     return 0
 
 

@@ -60,7 +60,12 @@ from ppcrl.core.sample import error_terms
 #: lanes per tile (a compile-time constant: it is what makes row distances known)
 T = 64
 
-#: groups with fewer agents are left to the general kernel (mostly empty lanes otherwise)
+#: lanes per tile of the variant for small batches (fewer than T agents): one AVX-512
+#: vector, so that a lone run is not mostly padding
+SMALL_T = 8
+
+#: groups with fewer agents are left to the general kernel by the T-lane variant (the
+#: SMALL_T variant takes any group)
 MIN_AGENTS = 16
 
 #: runs of at most this many agents (within one tile) get the vectorized exact separation
@@ -666,45 +671,56 @@ _VARIANTS: dict = {}
 _BUILD_LOCK = threading.Lock()
 
 
-def tiles_for(nodes: int) -> Callable[..., Any]:
-    """The tile kernel for an RBF of `nodes` nodes: `advance(*args, groups) -> resume`
-    (the arguments of `advance_tiles` without F). Compiled on first use, cached.
+def tiles_for(nodes: int, lanes: int = T) -> Callable[..., Any]:
+    """The tile kernel for an RBF of `nodes` nodes with tiles of `lanes` lanes (T, or
+    SMALL_T for small batches): `advance(*args, groups) -> resume` (the arguments of
+    `advance_tiles` without F). Compiled on first use, cached.
 
     Each variant's functions get their own names, hence their own entries in Numba's
     on-disk cache (keyed by the Python function, not by its globals).
     """
+    key = (int(nodes), int(lanes))
     with _BUILD_LOCK:  # the driver's threads may ask for a new variant at the same time
-        if nodes not in _VARIANTS:
-            _VARIANTS[nodes] = _Variant(int(nodes))
-    return _VARIANTS[nodes]
+        if key not in _VARIANTS:
+            _VARIANTS[key] = _Variant(*key)
+    return _VARIANTS[key]
 
 
-def compile_lanes(nodes: int, names: tuple[str, ...]) -> None:
-    """Compile (into the on-disk cache) the named lane loops of the `nodes` variant."""
-    v = _Variant(nodes)
+def compile_lanes(nodes: int, lanes: int, names: tuple[str, ...]) -> None:
+    """Compile (into the on-disk cache) the named lane loops of the (nodes, lanes) variant."""
+    v = _Variant(nodes, lanes)
     for name, argtypes, restype in _BY_ADDRESS:
         if name in names:
             address_of(v.lanes[name], argtypes, restype)
 
 
 class _Variant:
-    """Compile-on-first-call copies of the tile functions with NN = nodes."""
+    """Compile-on-first-call copies of the tile functions with NN = nodes, T = lanes."""
 
-    def __init__(self, nodes: int) -> None:
+    def __init__(self, nodes: int, lanes: int) -> None:
+        if lanes not in (T, SMALL_T):
+            raise ValueError(f"lanes: must be {T} or {SMALL_T}, not {lanes}")
         glb = dict(globals())
         glb["NN"] = nodes
+        glb["T"] = lanes
+        glb["MIN_AGENTS"] = MIN_AGENTS if lanes == T else 1
+        suffix = f"_n{nodes}" if lanes == T else f"_n{nodes}_t{lanes}"
 
         def copy(name: str) -> types.FunctionType:
             src = globals()[name]
-            fn = types.FunctionType(src.__code__, glb, f"{name}_n{nodes}")
-            fn.__qualname__ = f"{name}_n{nodes}"
+            src = getattr(src, "py_func", src)
+            fn = types.FunctionType(src.__code__, glb, f"{name}{suffix}")
+            fn.__qualname__ = f"{name}{suffix}"
             fn.__doc__ = src.__doc__
             return fn
 
+        glb["_lane"] = njit(cache=True, nogil=True, error_model="numpy",
+                            inline="always")(copy("_lane"))
         for name in _LINKED:
             glb[name] = _lanes(copy(name))
         self.lanes = {name: _lanes(copy(name)) for name, _, _ in _BY_ADDRESS}
         self.nodes = nodes
+        self.lanes_per_tile = lanes
         self.kernel = _kernel(copy("advance_tiles"))
         self.addresses: tuple[int, ...] | None = None
         self._lock = threading.Lock()
@@ -721,7 +737,7 @@ class _Variant:
         more cores, a helper process compiles the `APART` loops meanwhile."""
         helper = None
         if _cores() > 1 and not _cached(self.lanes[APART[0]], _BY_ADDRESS[0][1]):
-            helper = _start_helper(self.nodes)
+            helper = _start_helper(self.nodes, self.lanes_per_tile)
         enabled = gc.isenabled()
         gc.disable()  # the compiler makes many short-lived objects: ≈ 6 % faster
         try:
@@ -758,10 +774,10 @@ def _cached(dispatcher: Any, argtypes: tuple) -> bool:
         return True
 
 
-def _start_helper(nodes: int) -> subprocess.Popen | None:
+def _start_helper(nodes: int, lanes: int) -> subprocess.Popen | None:
     try:
         return subprocess.Popen([sys.executable, "-m", "ppcrl.core.precompile", str(nodes),
-                                 *APART], stdin=subprocess.DEVNULL,
+                                 str(lanes), *APART], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except OSError:  # pragma: no cover - then this process compiles them itself
         return None

@@ -17,7 +17,7 @@ from scipy.spatial import cKDTree
 
 from ppcrl.core import layout as L
 from ppcrl.core.kernel import kernel_for, run_groups
-from ppcrl.core.tile import MIN_AGENTS as TILE_MIN_AGENTS
+from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
 from ppcrl.core.tile import tiles_for
 from ppcrl.engine.batch import Batch
@@ -130,20 +130,24 @@ def choose_kernel(batch: Batch):  # type: ignore[no-untyped-def]
 
 
 def tiles_apply(batch: Batch) -> bool:
-    """Whether the vectorized tile kernel advances the batch: no faults, no literal law, and
-    enough agents to fill tiles (a lone small run is faster in the general kernel)."""
-    return (batch.n_agents >= TILE_MIN_AGENTS and not has_faults(batch)
-            and not bool((batch.params[1][L.KIND] == L.LITERAL).any()))
+    """Whether the vectorized tile kernel advances the batch: no faults, no literal law."""
+    return not has_faults(batch) and not bool((batch.params[1][L.KIND] == L.LITERAL).any())
 
 
-def _advance(kernel, tiles: bool, args: tuple, groups: np.ndarray) -> int:  # type: ignore[no-untyped-def]
-    """Advance `groups` over the chunk in args: by the tile kernel where it applies, the rest
-    (refused groups, and each group from the step after a run diverged) by `kernel`.
-    Returns how many groups the tile kernel advanced over the whole chunk."""
+def tile_lanes(batch: Batch) -> int:
+    """Lanes per tile for the batch: T, or one vector's worth for batches smaller than T."""
+    return TILE_LANES if batch.n_agents >= TILE_LANES else TILE_LANES_SMALL
+
+
+def _advance(kernel, tiles: int, args: tuple, groups: np.ndarray) -> int:  # type: ignore[no-untyped-def]
+    """Advance `groups` over the chunk in args: by the tile kernel with `tiles` lanes per
+    tile where it applies (0: nowhere), the rest (refused groups, and each group from the
+    step after a run diverged) by `kernel`. Returns how many groups the tile kernel
+    advanced over the whole chunk."""
     if not tiles:
         kernel(*args, groups)
         return 0
-    resume = tiles_for(args[8][5].shape[0])(*args, groups)
+    resume = tiles_for(args[8][5].shape[0], tiles)(*args, groups)
     k1 = args[1]
     for g in np.flatnonzero(resume < k1):
         kernel(int(resume[g]), *args[1:], groups[g:g + 2])
@@ -204,11 +208,12 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
     chunk = separation_every if not exact else max(1, min(n + 1, 500))
     # large formations check separation between chunks: short chunks stay on the general
     # kernel, which needs no copy in and out
-    tiles = use_tiles and tiles_apply(batch) and chunk >= min(TILE_MIN_CHUNK, n + 1)
+    use = use_tiles and tiles_apply(batch) and chunk >= min(TILE_MIN_CHUNK, n + 1)
+    tiles = tile_lanes(batch) if use else 0
     workers = worker_count(batch.n_agents, parallel)
     target = max(1, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
     if tiles:
-        target = max(TILE_LANES, target)  # full tiles before parallel pieces
+        target = max(tiles, target)  # full tiles before parallel pieces
     groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
     pieces = _split(groups, RIP, 4 * workers if workers > 1 else 1)
     pool = ThreadPoolExecutor(workers) if len(pieces) > 1 else None
