@@ -4,10 +4,11 @@ Every transcendental function the core evaluates comes from here, on every path 
 vectorized tile kernel, the general kernel, the interpreted baselines in exact mode), so
 that one source of truth gives one set of bits whatever path a run takes.
 
-Branch-free and written in plain IEEE arithmetic (+, −, ×, ÷, sqrt, comparisons, integer
-bit manipulation; no fused multiply-add), so that (a) LLVM vectorizes a loop that calls
+Branch-free and written in plain IEEE arithmetic (+, −, ×, ÷, sqrt, fused multiply-add,
+comparisons, integer bit manipulation), so that (a) LLVM vectorizes a loop that calls
 them — glibc's scalar calls cannot be vectorized without SVML, which this llvmlite lacks —
-(b) the interpreted versions give the same bits as the compiled ones, and (c) results do
+(b) the interpreted versions give the same bits as the compiled ones (`fma` is the
+hardware instruction compiled and exact rational arithmetic interpreted), and (c) results do
 not depend on the machine's libm version. Algorithms: Cody–Waite argument reduction and
 fdlibm/Taylor polynomials. Accuracy (tests/test_libm.py): ≤ 2 ulp against glibc; exp
 covers all finite inputs (underflow to 0, overflow to inf), log all positive normal
@@ -16,6 +17,7 @@ inputs, sin/cos |x| < 1e5 rad (reduction by π/2 in three parts), asin |x| ≤ 1
 
 import math
 import struct
+from fractions import Fraction
 
 from numba import njit
 from numba import types as nbt
@@ -65,6 +67,33 @@ def _ol_to_bits(x):  # type: ignore[no-untyped-def]
     return lambda x: _f2i(x)  # type: ignore[call-arg]
 
 
+def fma(x: float, y: float, z: float) -> float:
+    """x·y + z rounded once (IEEE 754 fusedMultiplyAdd): in compiled code the hardware
+    instruction (llvm.fma), interpreted the exact rational value, rounded."""
+    x, y, z = float(x), float(y), float(z)
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        return x * y + z
+    exact = Fraction(x) * Fraction(y) + Fraction(z)
+    if exact == 0:
+        return x * y + z  # the sign of an exact zero, as IEEE 754 gives it
+    try:
+        return float(exact)
+    except OverflowError:
+        return math.copysign(math.inf, exact)
+
+
+@intrinsic
+def _fma(typingctx, x, y, z):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+        return builder.fma(*args)
+    return nbt.float64(nbt.float64, nbt.float64, nbt.float64), codegen
+
+
+@overload(fma, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _ol_fma(x, y, z):  # type: ignore[no-untyped-def]
+    return lambda x, y, z: _fma(x, y, z)  # type: ignore[call-arg]
+
+
 _SHIFT = 6755399441055744.0  # 1.5·2^52: (x + _SHIFT) − _SHIFT rounds x to an integer
 _LOG2E = 1.4426950408889634
 _LN2_HI = 6.93147180369123816490e-01  # 32 significant bits: k·_LN2_HI is exact
@@ -84,19 +113,19 @@ def exp(x):  # type: ignore[no-untyped-def]
     kf = (x * _LOG2E + _SHIFT) - _SHIFT
     r = (x - kf * _LN2_HI) - kf * _LN2_LO
     p = 1.0 / 6227020800.0
-    p = p * r + 1.0 / 479001600.0
-    p = p * r + 1.0 / 39916800.0
-    p = p * r + 1.0 / 3628800.0
-    p = p * r + 1.0 / 362880.0
-    p = p * r + 1.0 / 40320.0
-    p = p * r + 1.0 / 5040.0
-    p = p * r + 1.0 / 720.0
-    p = p * r + 1.0 / 120.0
-    p = p * r + 1.0 / 24.0
-    p = p * r + 1.0 / 6.0
-    p = p * r + 0.5
-    p = p * r + 1.0
-    p = p * r + 1.0
+    p = fma(p, r, 1.0 / 479001600.0)
+    p = fma(p, r, 1.0 / 39916800.0)
+    p = fma(p, r, 1.0 / 3628800.0)
+    p = fma(p, r, 1.0 / 362880.0)
+    p = fma(p, r, 1.0 / 40320.0)
+    p = fma(p, r, 1.0 / 5040.0)
+    p = fma(p, r, 1.0 / 720.0)
+    p = fma(p, r, 1.0 / 120.0)
+    p = fma(p, r, 1.0 / 24.0)
+    p = fma(p, r, 1.0 / 6.0)
+    p = fma(p, r, 0.5)
+    p = fma(p, r, 1.0)
+    p = fma(p, r, 1.0)
     k = int(kf) if kf == kf else 0
     k1 = k >> 1
     k2 = k - k1
@@ -115,15 +144,15 @@ def log(x):  # type: ignore[no-untyped-def]
     f = (m - 1.0) / (m + 1.0)
     s = f * f
     p = 1.0 / 21.0
-    p = p * s + 1.0 / 19.0
-    p = p * s + 1.0 / 17.0
-    p = p * s + 1.0 / 15.0
-    p = p * s + 1.0 / 13.0
-    p = p * s + 1.0 / 11.0
-    p = p * s + 1.0 / 9.0
-    p = p * s + 1.0 / 7.0
-    p = p * s + 1.0 / 5.0
-    p = p * s + 1.0 / 3.0
+    p = fma(p, s, 1.0 / 19.0)
+    p = fma(p, s, 1.0 / 17.0)
+    p = fma(p, s, 1.0 / 15.0)
+    p = fma(p, s, 1.0 / 13.0)
+    p = fma(p, s, 1.0 / 11.0)
+    p = fma(p, s, 1.0 / 9.0)
+    p = fma(p, s, 1.0 / 7.0)
+    p = fma(p, s, 1.0 / 5.0)
+    p = fma(p, s, 1.0 / 3.0)
     f2 = 2.0 * f
     res = ef * _LN2_HI + (f2 + (f2 * s * p + ef * _LN2_LO))
     res = res + (x - x)  # NaN and inf in → NaN out
@@ -157,12 +186,12 @@ def sincos(x):  # type: ignore[no-untyped-def]
     z = r * r
     # fdlibm __kernel_sin / __kernel_cos with no tail
     v = z * r
-    ps = _S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))
-    sr = r + v * (_S1 + z * ps)
-    pc = z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    ps = fma(z, fma(z, fma(z, fma(z, _S6, _S5), _S4), _S3), _S2)
+    sr = fma(v, fma(z, ps, _S1), r)
+    pc = z * fma(z, fma(z, fma(z, fma(z, fma(z, _C6, _C5), _C4), _C3), _C2), _C1)
     hz = 0.5 * z
     w = 1.0 - hz
-    cr = w + (((1.0 - w) - hz) + z * pc)
+    cr = w + fma(z, pc, (1.0 - w) - hz)
     q = int(nf) if nf == nf else 0
     odd = (q & 1) != 0
     s = cr if odd else sr
@@ -219,8 +248,8 @@ def atan2(y, x):  # type: ignore[no-untyped-def]
     t = (a - 1.0) / (a + 1.0) if big else a
     z = t * t
     w = z * z
-    s1 = z * (_AT0 + w * (_AT2 + w * (_AT4 + w * (_AT6 + w * (_AT8 + w * _AT10)))))
-    s2 = w * (_AT1 + w * (_AT3 + w * (_AT5 + w * (_AT7 + w * _AT9))))
+    s1 = z * fma(w, fma(w, fma(w, fma(w, fma(w, _AT10, _AT8), _AT6), _AT4), _AT2), _AT0)
+    s2 = w * fma(w, fma(w, fma(w, fma(w, _AT9, _AT7), _AT5), _AT3), _AT1)
     res = _PIO4_HI - ((t * (s1 + s2) - _PIO4_LO) - t) if big else t - t * (s1 + s2)
     res = (_PIO2_HI - res) + _PIO2_LO if swap else res
     res = (_PI_HI - res) + _PI_LO if x < 0.0 else res

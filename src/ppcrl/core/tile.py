@@ -1,13 +1,15 @@
 """The vectorized closed loop for fault-free batches: agents in tiles of `T` lanes.
 
-`tiles_for(nodes)` gives the tile kernel for an RBF of that many nodes. It advances the
-same closed loop as `ppcrl.core.kernel` and gives the same bits, for the groups it
-accepts: no sensor, link, disturbance or gust faults and no literal law in the batch (the
-driver checks that), at least `MIN_AGENTS` agents, no run already diverged, no follower
-lost before the end of the chunk. It returns, per group, the step from which the general
-kernel must continue: k1 when the tile kernel did the whole chunk, k0 when it refused the
-group, k + 1 when a run turned non-finite at step k (the state is then exactly the
-general kernel's after step k, so the hand-over changes nothing).
+`tiles_for(nodes, lanes)` gives the tile kernel for an RBF of that many nodes, with tiles
+of T = 64 lanes or, for batches smaller than that (a lone run included), SMALL_T = 8 (one
+AVX-512 vector). It advances the same closed loop as `ppcrl.core.kernel` and gives the
+same bits, for the groups it accepts: no sensor, link, disturbance or gust faults and no
+literal law in the batch (the driver checks that), at least `MIN_AGENTS` agents in the
+64-lane variant, no run already diverged, no follower lost before the end of the chunk.
+It returns, per group, the step from which the general kernel must continue: k1 when the
+tile kernel did the whole chunk, k0 when it refused the group, k + 1 when a run turned
+non-finite at step k (the state is then exactly the general kernel's after step k, so the
+hand-over changes nothing).
 
 Why it is fast. A group's agents are copied into one flat buffer laid out as
 [tile][row][lane] with a compile-time lane count `T`: quantity `R` of lane l of the tile
@@ -19,12 +21,20 @@ node count is a compile-time constant too (`NN`), so the loops over RBF nodes un
 inside the lane loops; node j's φ_j, weights, centre and gain form one block of rows. The
 group's leaders get the same treatment with one lane per run.
 
-Per step: (1) per run, leader history and log, exact separation, segment targets, then one
-lane loop for the leaders' velocities, copied to their followers' lanes; (2) per tile, two
-lane loops — `_control` (funnel, transform, basis, actor output, command, limits, metrics)
-and `_integrate` (energy, cost, Ψ̂, RK4, learning) — with logging between them; (3) the
-divergence check and one lane loop for the leaders' RK4 steps. Each loop applies the core's
-scalar functions in the core's order, which is why the bits match the general kernel's.
+Per step: (1) per tile, the exact separation of small runs (a running minimum per lane),
+then per run, leader history and log, the separation of other runs, segment targets, and
+one lane loop for the leaders' velocities; (2) per tile, three lane loops — `_packet`
+(each lane's leader packet from its run's lane), `_control` (funnel, transform, basis,
+actor output, command, limits, metrics) and `_integrate` (energy, cost, Ψ̂, RK4,
+learning) — with logging between them; (3) the divergence check (one vector test per
+tile) and one lane loop for the leaders' RK4 steps. Each loop applies the core's scalar
+functions in the core's order, which is why the bits match the general kernel's.
+
+Compilation. The lane loops are compiled on their own and called by address
+(`ppcrl.core.address`), so their code is not linked into, re-optimized and re-generated
+inside the kernel; on a cold cache a helper process (`ppcrl.core.precompile`) compiles
+the three large ones (`APART`) while this process compiles the rest, and this process
+then loads them from the cache.
 """
 
 import gc
