@@ -23,12 +23,12 @@ group's leaders get the same treatment with one lane per run.
 
 Per step: (1) per tile, the exact separation of small runs (a running minimum per lane),
 then per run, leader history and log, the separation of other runs, segment targets, and
-one lane loop for the leaders' velocities; (2) per tile, three lane loops — `_packet`
-(each lane's leader packet from its run's lane), `_control` (funnel, transform, basis,
-actor output, command, limits, metrics) and `_integrate` (energy, cost, Ψ̂, RK4,
-learning) — with logging between them; (3) the divergence check (one vector test per
-tile) and one lane loop for the leaders' RK4 steps. Each loop applies the core's scalar
-functions in the core's order, which is why the bits match the general kernel's.
+one lane loop for the leaders' velocities, copied to their agents' lanes; (2) per tile,
+two lane loops — `_control` (funnel, transform, basis, actor output, command, limits,
+metrics) and `_integrate` (energy, cost, Ψ̂, RK4, learning) — with logging between them;
+(3) the divergence check (one vector test per tile) and one lane loop for the leaders'
+RK4 steps. Each loop applies the core's scalar functions in the core's order, which is
+why the bits match the general kernel's.
 
 Compilation. The lane loops are compiled on their own and called by address
 (`ppcrl.core.address`), so their code is not linked into, re-optimized and re-generated
@@ -142,11 +142,10 @@ _I, _F, _B, _N = nbt.int64, nbt.float64, nbt.boolean, nbt.none
 #: inside the kernel
 _BY_ADDRESS = (("_control", (_A, _I, _F, _I, _B, _B, _F), _N), ("_integrate", (_A, _I, _F), _N),
                ("_leader_velocity", (_A, _I), _N), ("_leader_step", (_A, _I, _F), _N),
-               ("_packet", (_A, _I, _A, _IA, _I), _N),
                ("_separation", (_A, _I, _IA, _A, _I, _I), _N), ("_finite", (_A, _I), _B))
 #: the intrinsics advance_tiles calls them with: name_at(F, *args), F the addresses
-(_control_at, _integrate_at, _leader_velocity_at, _leader_step_at, _packet_at,
- _separation_at, _finite_at) = (by_address(name, index, argtypes, restype)
+(_control_at, _integrate_at, _leader_velocity_at, _leader_step_at, _separation_at,
+ _finite_at) = (by_address(name, index, argtypes, restype)
                                 for index, (name, argtypes, restype) in enumerate(_BY_ADDRESS))
 
 
@@ -212,12 +211,8 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 for c in range(3):
                     RW[3 * h + c, r] = RP[L.WIND + c, r] + GUST[c, r]
         pos = np.empty(m, dtype=np.int64)
-        rq = np.empty(ntile * T, dtype=np.int64)  # run lane of each agent lane (padded)
-        for li in range(ntile * T):
-            i = a_lo + li if li < m else a_lo + (li // T) * T
-            rq[li] = _lane(IP[L.RUN, i] - g0, NRR)
-            if li < m:
-                pos[li] = _lane(li, nrow)
+        for li in range(m):
+            pos[li] = _lane(li, nrow)
         # exact separation, vectorized for runs of at most SEP_LANES agents inside one
         # tile: each lane keeps the least squared distance to the next `ahead[lane]` lanes
         # (the rest of its run) over the chunk's steps, and each run's R_SEP_MIN takes the
@@ -277,11 +272,22 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             for rt in range(nrt):
                 _leader_velocity_at(F, rbuf, rt * NRR * T)
             # the leader packet of each agent (what the control law reads of it: position,
-            # speed, velocity, course cos/sin): its run's lane, copied
+            # speed, velocity, course cos/sin): its run's lane, copied to its agents' lanes
+            for r in range(g0, g1):
+                q = _lane(r - g0, NRR)
+                first = RIP[L.R_FIRST, r] - a_lo
+                last = first + RIP[L.R_COUNT, r]
+                for c in range(4):
+                    val = rbuf[q + (R_LS + c) * T]
+                    for a in range(first, last):
+                        buf[pos[a] + (LEAD + c) * T] = val
+                for c in range(5):
+                    val = rbuf[q + (R_LV + c) * T]
+                    for a in range(first, last):
+                        buf[pos[a] + (LVX + c) * T] = val
             # ---- (2) per tile of agents
             for tl in range(ntile):
                 b0 = tl * nrow * T
-                _packet_at(F, buf, b0, rbuf, rq, tl * T)
                 _control_at(F, buf, b0, t, k, k > 0, k >= steady_from, dt)
                 if logging:
                     _log(buf, b0, min(T, m - tl * T), nodes, LOG, k // log_every, a_lo + tl * T)
@@ -320,22 +326,12 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
     return resume
 
 
-def _packet(buf, b, rbuf, rq, o):  # type: ignore[no-untyped-def]
-    """One lane loop: each lane's leader packet (position, speed, velocity, course cos/sin:
-    what the control law reads of the leader), copied from its run's lane (rq[o + l])."""
-    tb = buf[b:b + NODES * T]
-    for l in range(T):
-        q = rq[o + l]
-        for c in range(4):
-            tb[(LEAD + c) * T + l] = rbuf[q + (R_LS + c) * T]
-        for c in range(5):
-            tb[(LVX + c) * T + l] = rbuf[q + (R_LV + c) * T]
-
-
 def _separation(buf, b, ahead, sepm, o, reach):  # type: ignore[no-untyped-def]
     """Lane loops: sepm[o + l] becomes the least of itself and the squared distances from
     lane l to lanes l + 1 … l + ahead[o + l]; `reach` ≥ every ahead[·] of the tile."""
     tb = buf[b:b + 4 * T]
+    sm = sepm[o:o + T]
+    ah = ahead[o:o + T]
     for d in range(1, reach + 1):
         for l in range(T):
             # lanes past the tile's end read the next row's start: masked below
@@ -343,8 +339,9 @@ def _separation(buf, b, ahead, sepm, o, reach):  # type: ignore[no-untyped-def]
             dy = tb[Y * T + l] - tb[Y * T + l + d]
             dz = tb[Z * T + l] - tb[Z * T + l + d]
             d2 = dx * dx + dy * dy + dz * dz
-            best = sepm[o + l]
-            sepm[o + l] = d2 if d <= ahead[o + l] and d2 < best else best
+            cand = d2 if d <= ah[l] else math.inf
+            best = sm[l]
+            sm[l] = cand if cand < best else best
 
 
 def _finite(buf, b):  # type: ignore[no-untyped-def]
