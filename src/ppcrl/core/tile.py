@@ -174,6 +174,13 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
         resume[:] = k0
         return resume
     t_last = (k1 - 1) * dt
+    # one buffer for every group (its pages touched once): gathered rows are overwritten
+    # per group, the other rows are written before they are read
+    most = 0
+    for g in range(ngroups):
+        most = max(most, RIP[L.R_FIRST, groups[g + 1] - 1] + RIP[L.R_COUNT, groups[g + 1] - 1]
+                   - RIP[L.R_FIRST, groups[g]])
+    whole = np.zeros((most + T - 1) // T * nrow * T)
     for g in range(ngroups):
         g0 = groups[g]
         g1 = groups[g + 1]
@@ -194,7 +201,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             continue
         m = a_hi - a_lo
         ntile = (m + T - 1) // T
-        buf = np.zeros(ntile * nrow * T)
+        buf = whole[:ntile * nrow * T]
         _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,
                 widths, dt)
         # the group's leaders, one lane per run, and each agent's lane position
@@ -285,6 +292,13 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                     val = rbuf[q + (R_LV + c) * T]
                     for a in range(first, last):
                         buf[pos[a] + (LVX + c) * T] = val
+            for li in range(m, ntile * T):  # padding: a copy of its tile's first agent
+                pa = _lane(li, nrow)
+                p0 = _lane((li // T) * T, nrow)
+                for c in range(4):
+                    buf[pa + (LEAD + c) * T] = buf[p0 + (LEAD + c) * T]
+                for c in range(5):
+                    buf[pa + (LVX + c) * T] = buf[p0 + (LVX + c) * T]
             # ---- (2) per tile of agents
             for tl in range(ntile):
                 b0 = tl * nrow * T
@@ -391,24 +405,46 @@ def _lane(li, nrow):  # type: ignore[no-untyped-def]
 
 def _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,
             widths, dt):  # type: ignore[no-untyped-def]
-    """Copy the group's agents into the tile buffer (state, parameters, accumulators).
+    """Copy the group's agents into the tile buffer (state, parameters, accumulators), row
+    by row so that each source row is read in order.
 
     The lanes of the last tile beyond the group's agents hold copies of that tile's first
     agent: they are computed with the rest and never read back.
     """
     nodes = CA.shape[0]
     m = a_hi - a_lo
-    for li in range((m + T - 1) // T * T):
+    nl = (m + T - 1) // T * T
+    for c in range(6):
+        for li in range(nl):
+            i = a_lo + li if li < m else a_lo + (li // T) * T
+            buf[_lane(li, nrow) + c * T] = S[c, i]
+    for c in range(3):
+        for li in range(nl):
+            i = a_lo + li if li < m else a_lo + (li // T) * T
+            buf[_lane(li, nrow) + (VC + c) * T] = CMD[c, i]
+    for c in range(len(_COPIED)):
+        row, src = _COPIED[c]
+        for li in range(nl):
+            i = a_lo + li if li < m else a_lo + (li // T) * T
+            buf[_lane(li, nrow) + row * T] = P[src, i]
+    for c in range(L.NACC):
+        for li in range(nl):
+            i = a_lo + li if li < m else a_lo + (li // T) * T
+            buf[_lane(li, nrow) + (ACC + c) * T] = ACC_[c, i]
+    for j in range(nodes):
+        gain = node_gain(widths[j])
+        for c in range(3):
+            for li in range(nl):
+                i = a_lo + li if li < m else a_lo + (li // T) * T
+                q = _lane(li, nrow) + (NODES + NB * j) * T
+                buf[q + (1 + c) * T] = CA[j, c, i]
+                buf[q + (4 + c) * T] = CC[j, c, i]
+                buf[q + (7 + c) * T] = centres[j, c]
+                buf[q + 10 * T] = gain
+    for li in range(nl):
         i = a_lo + li if li < m else a_lo + (li // T) * T
         p = _lane(li, nrow)
-        for c in range(6):
-            buf[p + c * T] = S[c, i]
-        buf[p + VC * T] = CMD[0, i]
-        buf[p + PC * T] = CMD[1, i]
-        buf[p + TC * T] = CMD[2, i]
         buf[p + PH * T] = PH_[i]
-        for c in range(len(_COPIED)):
-            buf[p + _COPIED[c][0] * T] = P[_COPIED[c][1], i]
         buf[p + KVE * T] = P[L.K_V, i] / P[L.ETA_NOM, i]
         buf[p + A2 * T] = 2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i]
         buf[p + DECAY * T] = exp(-P[L.GAIN_B, i] * dt)
@@ -418,39 +454,34 @@ def _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, c
         r = IP[L.RUN, i]
         for c in range(3):
             buf[p + (WIND + c) * T] = RP[L.WIND + c, r] + GUST[c, r]
-        for c in range(L.NACC):
-            buf[p + (ACC + c) * T] = ACC_[c, i]
-        for j in range(nodes):
-            q = p + (NODES + NB * j) * T
-            for c in range(3):
-                buf[q + (1 + c) * T] = CA[j, c, i]
-                buf[q + (4 + c) * T] = CC[j, c, i]
-                buf[q + (7 + c) * T] = centres[j, c]
-            buf[q + 10 * T] = node_gain(widths[j])
 
 
 def _scatter(buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt):  # type: ignore[no-untyped-def]
-    """Copy the tile buffer back into the batch arrays (and the leader packet of k_done)."""
+    """Copy the tile buffer back into the batch arrays (and the leader packet of k_done),
+    row by row."""
     nodes = CA.shape[0]
     Dl = LH.shape[0]
+    for c in range(6):
+        for i in range(a_lo, a_hi):
+            S[c, i] = buf[_lane(i - a_lo, nrow) + c * T]
+    for c in range(3):
+        for i in range(a_lo, a_hi):
+            CMD[c, i] = buf[_lane(i - a_lo, nrow) + (VC + c) * T]
     for i in range(a_lo, a_hi):
-        p = _lane(i - a_lo, nrow)
-        for c in range(6):
-            S[c, i] = buf[p + c * T]
-        CMD[0, i] = buf[p + VC * T]
-        CMD[1, i] = buf[p + PC * T]
-        CMD[2, i] = buf[p + TC * T]
-        PH_[i] = buf[p + PH * T]
-        for c in range(L.NACC):
-            ACC_[c, i] = buf[p + (ACC + c) * T]
-        for j in range(nodes):
-            q = p + (NODES + NB * j) * T
-            for c in range(3):
+        PH_[i] = buf[_lane(i - a_lo, nrow) + PH * T]
+    for c in range(L.NACC):
+        for i in range(a_lo, a_hi):
+            ACC_[c, i] = buf[_lane(i - a_lo, nrow) + (ACC + c) * T]
+    for j in range(nodes):
+        for c in range(3):
+            for i in range(a_lo, a_hi):
+                q = _lane(i - a_lo, nrow) + (NODES + NB * j) * T
                 CA[j, c, i] = buf[q + (1 + c) * T]
                 CC[j, c, i] = buf[q + (4 + c) * T]
-        r = IP[L.RUN, i]
-        for c in range(6):
-            PKT[c, i] = LH[k_done % Dl, c, r]
+    for c in range(6):
+        for i in range(a_lo, a_hi):
+            PKT[c, i] = LH[k_done % Dl, c, IP[L.RUN, i]]
+    for i in range(a_lo, a_hi):
         PKT[6, i] = k_done * dt
 
 
