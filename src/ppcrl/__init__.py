@@ -10,14 +10,18 @@ Prescribed performance control with a simplified actor–critic (Qiang, Han, Sun
     True
 """
 
+from typing import TYPE_CHECKING, Any
+
 from ppcrl._vector_width import prefer_wide_vectors
 
 prefer_wide_vectors()
 
-from ppcrl.engine.simulate import simulate, simulate_runs  # noqa: E402
 from ppcrl.errors import DivergenceError, PpcrlError, ScenarioError  # noqa: E402
-from ppcrl.result import Result  # noqa: E402
-from ppcrl.scenario import Scenario, builtin_names, load_scenario, scenario_toml  # noqa: E402
+
+if TYPE_CHECKING:
+    from ppcrl.engine.simulate import simulate, simulate_runs
+    from ppcrl.result import Result
+    from ppcrl.scenario import Scenario, builtin_names, load_scenario, scenario_toml
 
 __version__ = "0.1.0"
 __all__ = [
@@ -32,3 +36,21 @@ __all__ = [
     "simulate",
     "simulate_runs",
 ]
+
+#: the public names imported on first use, so that `import ppcrl.core` (the compiled core
+#: alone, as the cold-cache compile helper needs it) does not load the engine, SciPy and
+#: the scenario schema
+_LAZY = {"simulate": "ppcrl.engine.simulate", "simulate_runs": "ppcrl.engine.simulate",
+         "Result": "ppcrl.result", "Scenario": "ppcrl.scenario",
+         "builtin_names": "ppcrl.scenario", "load_scenario": "ppcrl.scenario",
+         "scenario_toml": "ppcrl.scenario"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ppcrl' has no attribute {name!r}")

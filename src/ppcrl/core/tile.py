@@ -137,15 +137,25 @@ NRR = 16
 _A = nbt.Array(nbt.float64, 1, "C")
 _IA = nbt.Array(nbt.int64, 1, "C")
 _I, _F, _B, _N = nbt.int64, nbt.float64, nbt.boolean, nbt.none
+# the batch arrays are never contiguous (`ppcrl.engine.driver.padded`): layout "A"
+_P2, _I2, _P3 = (nbt.Array(nbt.float64, 2, "A"), nbt.Array(nbt.int64, 2, "A"),
+                 nbt.Array(nbt.float64, 3, "A"))
+_C2 = nbt.Array(nbt.float64, 2, "C")
 #: the lane loops the kernel calls by address (`ppcrl.core.address`), with the argument
 #: and return types it calls them with: each is compiled once, on its own, not again
 #: inside the kernel
 _BY_ADDRESS = (("_control", (_A, _I, _F, _I, _B, _B, _F), _N), ("_integrate", (_A, _I, _F), _N),
                ("_leader_velocity", (_A, _I), _N), ("_leader_step", (_A, _I, _F), _N),
-               ("_separation", (_A, _I, _IA, _A, _I, _I), _N), ("_finite", (_A, _I), _B))
+               ("_separation", (_A, _I, _IA, _A, _I, _I), _N), ("_finite", (_A, _I), _B),
+               ("_gather", (_A, _I, _I, _I, _P2, _I2, _P2, _P2, _P3, _P3, _A, _P2, _P2, _P2, _C2,
+                            _A, _F), _N),
+               ("_scatter", (_A, _I, _I, _I, _I2, _P2, _P3, _P3, _A, _P2, _P2, _P2, _P3, _I, _F),
+                _N),
+               ("_log", (_A, _I, _I, _I, _P3, _I, _I), _N))
+_TYPES = {name: (argtypes, restype) for name, argtypes, restype in _BY_ADDRESS}
 #: the intrinsics advance_tiles calls them with: name_at(F, *args), F the addresses
 (_control_at, _integrate_at, _leader_velocity_at, _leader_step_at, _separation_at,
- _finite_at) = (by_address(name, index, argtypes, restype)
+ _finite_at, _gather_at, _scatter_at, _log_at) = (by_address(name, index, argtypes, restype)
                                 for index, (name, argtypes, restype) in enumerate(_BY_ADDRESS))
 
 
@@ -155,12 +165,15 @@ def rows(nodes: int) -> int:
 
 
 def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # type: ignore[no-untyped-def]
-                  params, state, acc, logs, groups, F):
+                  params, state, acc, logs, groups, F, scratch):
     """Advance steps k0 … k1−1 of each group; returns the resume step per group (see module).
 
     F: the addresses of the compiled lane loops (`_BY_ADDRESS` order; `tiles_for` passes
     them): the kernel calls them through these instead of linking their code in.
+    scratch: the work arrays, sized for the largest group by `_Variant.scratch` (allocated
+    in Python: no NumPy allocation is compiled in here). The first is the returned one.
     """
+    resume, whole, rbuf_all, pos_all, ahead_all, sep_all, sepm_all = scratch
     P, IP, RP, RIP, SEG, centres, widths = params
     S, CA, CC, PH_, CMD, _drift, PKT, ALIVE, _mh, LS, GUST, LH, RW = state
     ACC_, RACC = acc
@@ -169,18 +182,12 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
     nodes = centres.shape[0]
     nrow = NODES + NB * NN
     ngroups = groups.shape[0] - 1
-    resume = np.empty(ngroups, dtype=np.int64)
     if nodes != NN or centres.shape[1] != 3:
         resume[:] = k0
         return resume
     t_last = (k1 - 1) * dt
-    # one buffer for every group (its pages touched once): gathered rows are overwritten
-    # per group, the other rows are written before they are read
-    most = 0
-    for g in range(ngroups):
-        most = max(most, RIP[L.R_FIRST, groups[g + 1] - 1] + RIP[L.R_COUNT, groups[g + 1] - 1]
-                   - RIP[L.R_FIRST, groups[g]])
-    whole = np.zeros((most + T - 1) // T * nrow * T)
+    # one tile buffer for every group (its pages touched once): gathered rows are
+    # overwritten per group, the other rows are written before they are read
     for g in range(ngroups):
         g0 = groups[g]
         g1 = groups[g + 1]
@@ -202,12 +209,13 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
         m = a_hi - a_lo
         ntile = (m + T - 1) // T
         buf = whole[:ntile * nrow * T]
-        _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,
+        _gather_at(F, buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,
                 widths, dt)
         # the group's leaders, one lane per run, and each agent's lane position
         nr = g1 - g0
         nrt = (nr + T - 1) // T
-        rbuf = np.zeros(nrt * NRR * T)
+        rbuf = rbuf_all[:nrt * NRR * T]
+        rbuf[:] = 0.0
         for r in range(g0, g1):
             q = _lane(r - g0, NRR)
             for c in range(6):
@@ -217,7 +225,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             for h in range(3):  # the general kernel's wind scratch (constant here)
                 for c in range(3):
                     RW[3 * h + c, r] = RP[L.WIND + c, r] + GUST[c, r]
-        pos = np.empty(m, dtype=np.int64)
+        pos = pos_all[:m]
         for li in range(m):
             pos[li] = _lane(li, nrow)
         # exact separation, vectorized for runs of at most SEP_LANES agents inside one
@@ -227,8 +235,10 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
         # kernel's min over steps of √(min over pairs) exactly: √ is monotonic and
         # correctly rounded, and a minimum does not depend on order. Other runs pair up
         # agent by agent every step.
-        ahead = np.zeros(ntile * T, dtype=np.int64)
-        lanes_sep = np.zeros(g1 - g0, dtype=np.bool_)
+        ahead = ahead_all[:ntile * T]
+        ahead[:] = 0
+        lanes_sep = sep_all[:g1 - g0]
+        lanes_sep[:] = False
         reach = 0
         for r in range(g0, g1):
             first = RIP[L.R_FIRST, r] - a_lo
@@ -238,7 +248,8 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 reach = max(reach, cnt - 1)
                 for a in range(cnt):
                     ahead[first + a] = cnt - 1 - a
-        sepm = np.full(ntile * T, math.inf)
+        sepm = sepm_all[:ntile * T]
+        sepm[:] = math.inf
         k_done = k1 - 1
         for k in range(k0, k1):
             t = k * dt
@@ -304,7 +315,8 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 b0 = tl * nrow * T
                 _control_at(F, buf, b0, t, k, k > 0, k >= steady_from, dt)
                 if logging:
-                    _log(buf, b0, min(T, m - tl * T), nodes, LOG, k // log_every, a_lo + tl * T)
+                    _log_at(F, buf, b0, min(T, m - tl * T), nodes, LOG, k // log_every,
+                            a_lo + tl * T)
                 if k < n:
                     _integrate_at(F, buf, b0, dt)
             if k >= n:
@@ -336,7 +348,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                 for a in range(first, first + RIP[L.R_COUNT, r]):
                     best2 = min(best2, sepm[a])
                 RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
-        _scatter(buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt)
+        _scatter_at(F, buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt)
     return resume
 
 
@@ -700,11 +712,12 @@ def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
         LOG[j, 22, i] = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
 
 
-#: on a cold cache a helper process compiles these while this one compiles the rest
-#: (`ppcrl.core.precompile`); then they load from the cache
-APART = ("_control", "_integrate", "_leader_step")
-#: the helpers the kernel links in as usual (called once per chunk)
-_LINKED = ("_gather", "_scatter", "_log")
+#: the lane loops in the order a helper process compiles them on a cold cache (largest
+#: first, `ppcrl.core.precompile`) while this process compiles the kernel and then works
+#: through the same list from the other end; each side loads from the cache what the
+#: other has finished, so the two meet in the middle
+ORDER = ("_control", "_integrate", "_gather", "_leader_step", "_scatter", "_log",
+         "_leader_velocity", "_separation", "_finite")
 _VARIANTS: dict = {}
 _BUILD_LOCK = threading.Lock()
 
@@ -727,9 +740,8 @@ def tiles_for(nodes: int, lanes: int = T) -> Callable[..., Any]:
 def compile_lanes(nodes: int, lanes: int, names: tuple[str, ...]) -> None:
     """Compile (into the on-disk cache) the named lane loops of the (nodes, lanes) variant."""
     v = _Variant(nodes, lanes)
-    for name, argtypes, restype in _BY_ADDRESS:
-        if name in names:
-            address_of(v.lanes[name], argtypes, restype)
+    for name in names:
+        address_of(v.lanes[name], *_TYPES[name])
 
 
 class _Variant:
@@ -754,8 +766,6 @@ class _Variant:
 
         glb["_lane"] = njit(cache=True, nogil=True, error_model="numpy",
                             inline="always")(copy("_lane"))
-        for name in _LINKED:
-            glb[name] = _lanes(copy(name))
         self.lanes = {name: _lanes(copy(name)) for name, _, _ in _BY_ADDRESS}
         self.nodes = nodes
         self.lanes_per_tile = lanes
@@ -768,31 +778,44 @@ class _Variant:
             with self._lock:
                 if self.addresses is None:
                     self._prepare(args)
-        return self.kernel(*args, self.addresses)
+        return self.kernel(*args, self.addresses, self.scratch(args[8][3], args[-1]))
+
+    def scratch(self, RIP: np.ndarray, groups: np.ndarray) -> tuple:
+        """The kernel's work arrays for these groups (see `advance_tiles`)."""
+        first = RIP[L.R_FIRST]
+        ends = first[groups[1:] - 1] + RIP[L.R_COUNT][groups[1:] - 1]
+        most = int((ends - first[groups[:-1]]).max(initial=0))
+        runs = int(np.diff(groups).max(initial=0))
+        lanes = self.lanes_per_tile
+        tiles = -(-most // lanes)
+        return (np.empty(groups.shape[0] - 1, dtype=np.int64),
+                np.zeros(tiles * rows(self.nodes) * lanes),
+                np.empty(-(-runs // lanes) * NRR * lanes),
+                np.empty(most, dtype=np.int64), np.empty(tiles * lanes, dtype=np.int64),
+                np.empty(runs, dtype=np.bool_), np.empty(tiles * lanes))
 
     def _prepare(self, args: tuple) -> None:
-        """Compile (or load) the lane loops and the kernel; on a cold cache with two or
-        more cores, a helper process compiles the `APART` loops meanwhile."""
+        """Compile (or load) the kernel and the lane loops; on a cold cache with two or
+        more cores, with a helper process working through `ORDER` meanwhile."""
         helper = None
-        if _cores() > 1 and not _cached(self.lanes[APART[0]], _BY_ADDRESS[0][1]):
+        first = ORDER[0]
+        if _cores() > 1 and not _cached(self.lanes[first], _TYPES[first][0]):
             helper = _start_helper(self.nodes, self.lanes_per_tile)
         enabled = gc.isenabled()
         gc.disable()  # the compiler makes many short-lived objects: ≈ 6 % faster
         try:
+            work = self.scratch(args[8][3], args[-1])
+            self.kernel.compile((*(typeof(a) for a in args),
+                                 nbt.UniTuple(_I, len(_BY_ADDRESS)), typeof(work)))
             addresses = {}
-            for name, argtypes, restype in _BY_ADDRESS:
-                if helper is None or name not in APART:
-                    addresses[name] = address_of(self.lanes[name], argtypes, restype)
-            width = len(_BY_ADDRESS)
-            self.kernel.compile((*(typeof(a) for a in args), nbt.UniTuple(_I, width)))
-            if helper is not None:
-                helper.wait()
-            for name, argtypes, restype in _BY_ADDRESS:
-                if name not in addresses:  # from the cache the helper filled (or compiled)
-                    addresses[name] = address_of(self.lanes[name], argtypes, restype)
+            for name in reversed(ORDER):  # compiled here, or loaded if the helper was first
+                addresses[name] = address_of(self.lanes[name], *_TYPES[name])
         finally:
             if enabled:
                 gc.enable()
+            if helper is not None:  # what it is still compiling, this process has done
+                helper.terminate()
+                helper.wait()
         self.addresses = tuple(addresses[name] for name, _, _ in _BY_ADDRESS)
 
 
@@ -815,7 +838,7 @@ def _cached(dispatcher: Any, argtypes: tuple) -> bool:
 def _start_helper(nodes: int, lanes: int) -> subprocess.Popen | None:
     try:
         return subprocess.Popen([sys.executable, "-m", "ppcrl.core.precompile", str(nodes),
-                                 str(lanes), *APART], stdin=subprocess.DEVNULL,
+                                 str(lanes), *ORDER], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except OSError:  # pragma: no cover - then this process compiles them itself
         return None
