@@ -89,7 +89,9 @@ NN = 7
 #: Python wrapper (only the kernel calls them)
 _lanes = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: ignore[call-overload]
               no_cpython_wrapper=True, no_cfunc_wrapper=True)
-_kernel = njit(cache=True, nogil=True, error_model="numpy")
+#: the kernel: allocates nothing either (its work arrays come from `_Variant.scratch`), so
+#: no reference counting (less code to compile) and its result goes into scratch[0]
+_kernel = njit(cache=True, nogil=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
 
 # ---- rows of a tile (per lane) ----
 X, Y, Z, V, PSI, TH = range(6)  # follower state
@@ -166,7 +168,8 @@ def rows(nodes: int) -> int:
 
 def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # type: ignore[no-untyped-def]
                   params, state, acc, logs, groups, F, scratch):
-    """Advance steps k0 … k1−1 of each group; returns the resume step per group (see module).
+    """Advance steps k0 … k1−1 of each group; the resume step per group (see module) goes
+    into scratch[0].
 
     F: the addresses of the compiled lane loops (`_BY_ADDRESS` order; `tiles_for` passes
     them): the kernel calls them through these instead of linking their code in.
@@ -184,7 +187,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
     ngroups = groups.shape[0] - 1
     if nodes != NN or centres.shape[1] != 3:
         resume[:] = k0
-        return resume
+        return
     t_last = (k1 - 1) * dt
     # one tile buffer for every group (its pages touched once): gathered rows are
     # overwritten per group, the other rows are written before they are read
@@ -349,7 +352,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                     best2 = min(best2, sepm[a])
                 RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
         _scatter_at(F, buf, nrow, a_lo, a_hi, IP, S, CA, CC, PH_, CMD, ACC_, PKT, LH, k_done, dt)
-    return resume
+    return
 
 
 def _separation(buf, b, ahead, sepm, o, reach):  # type: ignore[no-untyped-def]
@@ -778,7 +781,9 @@ class _Variant:
             with self._lock:
                 if self.addresses is None:
                     self._prepare(args)
-        return self.kernel(*args, self.addresses, self.scratch(args[8][3], args[-1]))
+        work = self.scratch(args[8][3], args[-1])
+        self.kernel(*args, self.addresses, work)
+        return work[0]
 
     def scratch(self, RIP: np.ndarray, groups: np.ndarray) -> tuple:
         """The kernel's work arrays for these groups (see `advance_tiles`)."""
