@@ -176,7 +176,7 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
     scratch: the work arrays, sized for the largest group by `_Variant.scratch` (allocated
     in Python: no NumPy allocation is compiled in here). The first is the returned one.
     """
-    resume, whole, rbuf_all, pos_all, ahead_all, sep_all, sepm_all = scratch
+    resume, whole, rbuf_all, pos_all, ahead_all, sep_all, sepm_all, seg_all = scratch
     P, IP, RP, RIP, SEG, centres, widths = params
     S, CA, CC, PH_, CMD, _drift, PKT, ALIVE, _mh, LS, GUST, LH, RW = state
     ACC_, RACC = acc
@@ -228,6 +228,14 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             for h in range(3):  # the general kernel's wind scratch (constant here)
                 for c in range(3):
                     RW[3 * h + c, r] = RP[L.WIND + c, r] + GUST[c, r]
+            seg = 0  # the last segment started by t = k0 dt (starts are sorted, see below)
+            for sidx in range(RIP[L.R_NSEG, r]):
+                if SEG[sidx, L.SEG_START, r] <= k0 * dt + 1e-9:
+                    seg = sidx
+            seg_all[r - g0] = seg
+            rbuf[q + R_VT * T] = SEG[seg, L.SEG_SPEED, r]
+            rbuf[q + R_RATE * T] = SEG[seg, L.SEG_RATE, r]
+            rbuf[q + R_THT * T] = SEG[seg, L.SEG_PITCH, r]
         pos = pos_all[:m]
         for li in range(m):
             pos[li] = _lane(li, nrow)
@@ -261,11 +269,15 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             if sep_due and reach > 0:
                 for tl in range(ntile):
                     _separation_at(F, buf, tl * nrow * T, ahead, sepm, tl * T, reach)
-            # ---- (1) per run: leader history and log, exact separation, leader targets
+            # ---- (1) per run: leader history and log, exact separation, leader targets.
+            # The history is read only at the chunk's last step (the packet `_scatter`
+            # leaves; fault-free batches have no link delay), so only that step, or the
+            # step a run diverged at (below), is written.
             for r in range(g0, g1):
                 q = _lane(r - g0, NRR)
-                for c in range(6):
-                    LH[k % Dl, c, r] = rbuf[q + (R_LS + c) * T]
+                if k == k1 - 1:
+                    for c in range(6):
+                        LH[k % Dl, c, r] = rbuf[q + (R_LS + c) * T]
                 if logging:
                     for c in range(6):
                         LLOG[k // log_every, c, r] = rbuf[q + (R_LS + c) * T]
@@ -283,13 +295,20 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                             dz = buf[pa + Z * T] - buf[pb + Z * T]
                             best2 = min(best2, dx * dx + dy * dy + dz * dz)
                     RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
-                seg = 0
-                for sidx in range(RIP[L.R_NSEG, r]):
-                    if SEG[sidx, L.SEG_START, r] <= t + 1e-9:
-                        seg = sidx
-                rbuf[q + R_VT * T] = SEG[seg, L.SEG_SPEED, r]
-                rbuf[q + R_RATE * T] = SEG[seg, L.SEG_RATE, r]
-                rbuf[q + R_THT * T] = SEG[seg, L.SEG_PITCH, r]
+                # segment targets: the last segment whose start is ≤ t + 1e-9, as the
+                # general kernel picks it; starts are sorted (the scenario schema checks
+                # it), so that index only moves forward
+                seg = seg_all[r - g0]
+                moved = False
+                while (seg + 1 < RIP[L.R_NSEG, r]
+                       and SEG[seg + 1, L.SEG_START, r] <= t + 1e-9):
+                    seg += 1
+                    moved = True
+                if moved:
+                    seg_all[r - g0] = seg
+                    rbuf[q + R_VT * T] = SEG[seg, L.SEG_SPEED, r]
+                    rbuf[q + R_RATE * T] = SEG[seg, L.SEG_RATE, r]
+                    rbuf[q + R_THT * T] = SEG[seg, L.SEG_PITCH, r]
             for rt in range(nrt):
                 _leader_velocity_at(F, rbuf, rt * NRR * T)
             # the leader packet of each agent (what the control law reads of it: position,
@@ -335,6 +354,11 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                         ALIVE[a_lo + li] = -1.0
                         RACC[L.R_DIV_STEP, r] = k + 1
                         diverged = True
+            if diverged and k != k1 - 1:  # the history of the step handed over
+                for r in range(g0, g1):
+                    q = _lane(r - g0, NRR)
+                    for c in range(6):
+                        LH[k % Dl, c, r] = rbuf[q + (R_LS + c) * T]
             for rt in range(nrt):
                 _leader_step_at(F, rbuf, rt * NRR * T, dt)
             if diverged:
@@ -797,7 +821,8 @@ class _Variant:
                 np.zeros(tiles * rows(self.nodes) * lanes),
                 np.empty(-(-runs // lanes) * NRR * lanes),
                 np.empty(most, dtype=np.int64), np.empty(tiles * lanes, dtype=np.int64),
-                np.empty(runs, dtype=np.bool_), np.empty(tiles * lanes))
+                np.empty(runs, dtype=np.bool_), np.empty(tiles * lanes),
+                np.empty(runs, dtype=np.int64))
 
     def _prepare(self, args: tuple) -> None:
         """Compile (or load) the kernel and the lane loops; on a cold cache with two or
