@@ -316,15 +316,22 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             for r in range(g0, g1):
                 q = _lane(r - g0, NRR)
                 first = RIP[L.R_FIRST, r] - a_lo
-                last = first + RIP[L.R_COUNT, r]
-                for c in range(4):
-                    val = rbuf[q + (R_LS + c) * T]
-                    for a in range(first, last):
-                        buf[pos[a] + (LEAD + c) * T] = val
-                for c in range(5):
-                    val = rbuf[q + (R_LV + c) * T]
-                    for a in range(first, last):
-                        buf[pos[a] + (LVX + c) * T] = val
+                lx, ly, lz, lv = (rbuf[q + R_LS * T], rbuf[q + (R_LS + 1) * T],
+                                  rbuf[q + (R_LS + 2) * T], rbuf[q + (R_LS + 3) * T])
+                vx, vy, vz, ch, sh = (rbuf[q + R_LV * T], rbuf[q + (R_LV + 1) * T],
+                                      rbuf[q + (R_LV + 2) * T], rbuf[q + (R_LV + 3) * T],
+                                      rbuf[q + (R_LV + 4) * T])
+                for a in range(first, first + RIP[L.R_COUNT, r]):
+                    pa = pos[a]
+                    buf[pa + LEAD * T] = lx
+                    buf[pa + (LEAD + 1) * T] = ly
+                    buf[pa + (LEAD + 2) * T] = lz
+                    buf[pa + (LEAD + 3) * T] = lv
+                    buf[pa + LVX * T] = vx
+                    buf[pa + LVY * T] = vy
+                    buf[pa + LVZ * T] = vz
+                    buf[pa + CH * T] = ch
+                    buf[pa + SH * T] = sh
             for li in range(m, ntile * T):  # padding: a copy of its tile's first agent
                 pa = _lane(li, nrow)
                 p0 = _lane((li // T) * T, nrow)
