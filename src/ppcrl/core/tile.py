@@ -189,8 +189,6 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
         resume[:] = k0
         return
     t_last = (k1 - 1) * dt
-    # one tile buffer for every group (its pages touched once): gathered rows are
-    # overwritten per group, the other rows are written before they are read
     for g in range(ngroups):
         g0 = groups[g]
         g1 = groups[g + 1]
@@ -211,9 +209,11 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
             continue
         m = a_hi - a_lo
         ntile = (m + T - 1) // T
+        # one tile buffer for every group (its pages touched once): gathered rows are
+        # overwritten per group, the other rows are written before they are read
         buf = whole[:ntile * nrow * T]
-        _gather_at(F, buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,
-                widths, dt)
+        _gather_at(F, buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST,
+                   centres, widths, dt)
         # the group's leaders, one lane per run, and each agent's lane position
         nr = g1 - g0
         nrt = (nr + T - 1) // T
