@@ -32,9 +32,9 @@ why the bits match the general kernel's.
 
 Compilation. The lane loops are compiled on their own and called by address
 (`ppcrl.core.address`), so their code is not linked into, re-optimized and re-generated
-inside the kernel; on a cold cache a helper process (`ppcrl.core.precompile`) compiles
-the three large ones (`APART`) while this process compiles the rest, and this process
-then loads them from the cache.
+inside the kernel; on a cold cache a helper process (`ppcrl.core.precompile`) works
+through them (`ORDER`, largest first) while this process compiles the kernel and then
+takes the list from the other end, loading from the cache what the helper finished.
 """
 
 import gc
@@ -443,7 +443,6 @@ def _leader_step(rbuf, b, dt):  # type: ignore[no-untyped-def]
         tb[(R_LS + 5) * T + l] = nth
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _lane(li, nrow):  # type: ignore[no-untyped-def]
     """Index of row 0 of the group's agent li in the tile buffer."""
     return (li // T) * nrow * T + li % T
@@ -792,7 +791,6 @@ class _Variant:
 
         def copy(name: str) -> types.FunctionType:
             src = globals()[name]
-            src = getattr(src, "py_func", src)
             fn = types.FunctionType(src.__code__, glb, f"{name}{suffix}")
             fn.__qualname__ = f"{name}{suffix}"
             fn.__doc__ = src.__doc__
@@ -836,7 +834,7 @@ class _Variant:
         more cores, with a helper process working through `ORDER` meanwhile."""
         helper = None
         first = ORDER[0]
-        if _cores() > 1 and not _cached(self.lanes[first], _TYPES[first][0]):
+        if available_cores() > 1 and not _cached(self.lanes[first], _TYPES[first][0]):
             helper = _start_helper(self.nodes, self.lanes_per_tile)
         enabled = gc.isenabled()
         gc.disable()  # the compiler makes many short-lived objects: ≈ 6 % faster
@@ -856,7 +854,8 @@ class _Variant:
         self.addresses = tuple(addresses[name] for name, _, _ in _BY_ADDRESS)
 
 
-def _cores() -> int:
+def available_cores() -> int:
+    """CPUs this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux

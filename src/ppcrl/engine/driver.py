@@ -7,7 +7,6 @@ O(M log M)) every `separation_every` steps above that.
 """
 
 import itertools
-import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -19,7 +18,7 @@ from ppcrl.core import layout as L
 from ppcrl.core.kernel import kernel_for, run_groups
 from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
-from ppcrl.core.tile import tiles_for
+from ppcrl.core.tile import available_cores, tiles_for
 from ppcrl.engine.batch import Batch
 
 SEP_EXACT_MAX = 64
@@ -156,10 +155,7 @@ def _advance(kernel, tiles: int, args: tuple, groups: np.ndarray) -> int:  # typ
 
 def worker_count(n_agents: int, parallel: bool | None = None) -> int:
     """Threads for a batch: one for small batches, every available core for large ones."""
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cpus = os.cpu_count() or 1
+    cpus = available_cores()
     if parallel is None:
         parallel = n_agents >= PARALLEL_MIN_AGENTS
     return max(1, cpus) if parallel else 1
