@@ -3,6 +3,7 @@
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -57,8 +58,26 @@ def test_address_of_checks_the_return_type() -> None:
 
 def test_the_helper_process_fills_the_cache_for_the_kernel(tmp_path: Path) -> None:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    subprocess.run([sys.executable, "-m", "ppcrl.core.precompile", "3", "64", "_finite"],
-                   env=env, check=True, timeout=300)
+    done = subprocess.run([sys.executable, "-m", "ppcrl.core.precompile", "3", "64", "_finite"],
+                          env=env, check=True, timeout=300, capture_output=True, text=True)
     written = sorted(p.name for p in tmp_path.rglob("*.nbi"))
     assert any(n.startswith("tile._finite_n3-") for n in written)
     assert not any(n.startswith("tile._control_n3-") for n in written)  # only what it was asked
+    assert done.stdout.splitlines() == ["start _finite", "done _finite"]  # its progress
+
+
+def test_the_kernel_waits_for_a_loop_the_helper_is_compiling() -> None:
+    from ppcrl.core.tile import _Helper
+
+    script = "import time; print('start a', flush=True); time.sleep(1.0); print('done a', flush=True)"
+    process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    helper = _Helper(process)
+    helper.wait_for("b")  # never started: no wait
+    assert helper.state.get("b") is None
+    deadline = time.monotonic() + 60
+    while helper.state.get("a") is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert helper.state["a"] == "start"  # it is compiling "a" (for a second)
+    helper.wait_for("a")
+    assert helper.state["a"] == "done"
+    helper.stop()

@@ -4,7 +4,9 @@
 
 It runs while the process that started it compiles the rest, and writes the same cache
 entries that process would (same functions, same signatures, same NUMBA_CACHE_DIR), which
-it then loads. If this fails, that process compiles them itself.
+it then loads. It reports its progress on stdout, one line per event ("start NAME",
+"done NAME"), so that the other process waits for a loop this one is compiling instead of
+compiling it too. If this fails, that process compiles them itself.
 """
 
 import sys
@@ -13,7 +15,11 @@ import sys
 def main(argv: list[str]) -> int:
     from ppcrl.core.tile import compile_lanes
 
-    compile_lanes(int(argv[0]), int(argv[1]), tuple(argv[2:]))
+    nodes, lanes = int(argv[0]), int(argv[1])
+    for name in argv[2:]:
+        print("start", name, flush=True)
+        compile_lanes(nodes, lanes, (name,))
+        print("done", name, flush=True)
     return 0
 
 

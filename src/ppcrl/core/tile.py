@@ -835,7 +835,7 @@ class _Variant:
         helper = None
         first = ORDER[0]
         if available_cores() > 1 and not _cached(self.lanes[first], _TYPES[first][0]):
-            helper = _start_helper(self.nodes, self.lanes_per_tile)
+            helper = _Helper.start(self.nodes, self.lanes_per_tile)
         enabled = gc.isenabled()
         gc.disable()  # the compiler makes many short-lived objects: ≈ 6 % faster
         try:
@@ -844,13 +844,14 @@ class _Variant:
                                  nbt.UniTuple(_I, len(_BY_ADDRESS)), typeof(work)))
             addresses = {}
             for name in reversed(ORDER):  # compiled here, or loaded if the helper was first
+                if helper is not None:
+                    helper.wait_for(name)
                 addresses[name] = address_of(self.lanes[name], *_TYPES[name])
         finally:
             if enabled:
                 gc.enable()
             if helper is not None:  # what it is still compiling, this process has done
-                helper.terminate()
-                helper.wait()
+                helper.stop()
         self.addresses = tuple(addresses[name] for name, _, _ in _BY_ADDRESS)
 
 
@@ -871,10 +872,48 @@ def _cached(dispatcher: Any, argtypes: tuple) -> bool:
         return True
 
 
-def _start_helper(nodes: int, lanes: int) -> subprocess.Popen | None:
-    try:
-        return subprocess.Popen([sys.executable, "-m", "ppcrl.core.precompile", str(nodes),
-                                 str(lanes), *ORDER], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    except OSError:  # pragma: no cover - then this process compiles them itself
-        return None
+class _Helper:
+    """The compile helper process (`ppcrl.core.precompile`) and what it has reported."""
+
+    def __init__(self, process: subprocess.Popen) -> None:
+        self.process = process
+        self.state: dict[str, str] = {}  # lane loop → "start" or "done"
+        self.closed = False
+        self.changed = threading.Condition()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    @classmethod
+    def start(cls, nodes: int, lanes: int) -> "_Helper | None":
+        """Start it on ORDER for the (nodes, lanes) variant; None if it cannot start."""
+        try:
+            process = subprocess.Popen(
+                [sys.executable, "-m", "ppcrl.core.precompile", str(nodes), str(lanes), *ORDER],
+                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                text=True)
+        except OSError:  # pragma: no cover - then this process compiles them itself
+            return None
+        return cls(process)
+
+    def _read(self) -> None:
+        try:
+            for line in self.process.stdout or ():
+                word, _, name = line.strip().partition(" ")
+                with self.changed:
+                    self.state[name] = word
+                    self.changed.notify_all()
+        finally:
+            with self.changed:
+                self.closed = True
+                self.changed.notify_all()
+
+    def wait_for(self, name: str) -> None:
+        """If the helper is compiling `name`, wait until it is done (or has stopped)."""
+        with self.changed:
+            while self.state.get(name) == "start" and not self.closed:
+                self.changed.wait()
+
+    def stop(self) -> None:
+        self.process.terminate()
+        self.process.wait()
+        if self.process.stdout is not None:
+            self.process.stdout.close()
