@@ -69,7 +69,8 @@ def test_the_helper_process_fills_the_cache_for_the_kernel(tmp_path: Path) -> No
 def test_the_kernel_waits_for_a_loop_the_helper_is_compiling() -> None:
     from ppcrl.core.tile import _Helper
 
-    script = "import time; print('start a', flush=True); time.sleep(1.0); print('done a', flush=True)"
+    script = ("import time; print('start a', flush=True); time.sleep(1.0); "
+              "print('done a', flush=True)")
     process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     helper = _Helper(process)
     helper.wait_for("b")  # never started: no wait
