@@ -13,7 +13,8 @@ from ppcrl.core.controller import control
 from ppcrl.core.kernel import kernel_for, run_groups
 from ppcrl.engine import driver
 from ppcrl.engine.batch import build_batch
-from ppcrl.engine.driver import padded, run_batch
+from ppcrl.engine.driver import run_batch
+from ppcrl.engine.padding import padded
 from ppcrl.engine.setup import resolve
 
 

@@ -10,7 +10,8 @@ from ppcrl.core import tile
 from ppcrl.core.kernel import run_groups
 from ppcrl.engine import driver
 from ppcrl.engine.batch import build_batch
-from ppcrl.engine.driver import padded, run_batch
+from ppcrl.engine.driver import run_batch
+from ppcrl.engine.padding import padded
 from ppcrl.engine.setup import resolve
 
 
@@ -181,7 +182,8 @@ def test_small_batches_take_one_vector_tiles_and_give_the_general_bits() -> None
 _HASH = """
 import hashlib, numpy as np, ppcrl
 from ppcrl.engine.batch import build_batch
-from ppcrl.engine.driver import padded, run_batch
+from ppcrl.engine.driver import run_batch
+from ppcrl.engine.padding import padded
 from ppcrl.engine.setup import resolve
 runs = [resolve(ppcrl.load_scenario("paper", {"sim.duration": 0.3, "sim.seed": s}))
         for s in range(8)]

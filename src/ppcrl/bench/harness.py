@@ -113,8 +113,9 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
                        trace_build: bool, extra_runs: int = 2) -> dict[str, Any]:
     """Throughput and peak memory of batches of paper runs with `agents` followers in all.
 
-    Peak memory of the engine = max(arrays held before padding + the largest padded copy,
-    arrays held after padding + the tracemalloc peak of `run_batch` itself). The batch
+    Peak memory of the engine = max(arrays held before padding + the largest padded copy
+    (none when the batch comes from `build_batch`), arrays held after padding + the
+    tracemalloc peak of `run_batch` itself). The batch
     build's own peak (tracemalloc over `build_batch`) is reported apart: tracing slows
     that Python loop about sixfold, so --quick skips it at the largest size.
     """
@@ -136,10 +137,11 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     else:
         b = build_batch([r] * runs)
     before = _held_bytes(b)
-    pad_batch(b)
+    kept = {id(a) for a in (*b.params, *b.state, *b.acc)}
+    pad_batch(b)  # build_batch allocates padded already: normally nothing is copied
     after = _held_bytes(b)
     largest = max((a.base.nbytes for a in (*b.params, *b.state, *b.acc)
-                   if isinstance(a.base, np.ndarray)), default=0)
+                   if id(a) not in kept and isinstance(a.base, np.ndarray)), default=0)
     tracemalloc.start()
     raw = run_batch(b, log_every=0)
     best = min(best, raw.wall_time_s)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppcrl.core import layout as L
+from ppcrl.engine.padding import padded, padded_empty, padded_full
 from ppcrl.engine.setup import Resolved
 from ppcrl.errors import ScenarioError
 
@@ -117,15 +118,16 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
             "layout or literal/other controller kind")
     first = runs[0]
     dt, steps = first.scenario.sim.dt, first.steps
-    # the batch arrays are allocated whole and filled run by run (no per-run copies to
-    # concatenate: the build's peak memory stays close to the arrays it returns)
+    # the batch arrays are allocated whole, in the padded buffers the kernels want
+    # (`ppcrl.engine.padding`), and filled run by run (no per-run copies to concatenate:
+    # the build's peak memory stays close to the arrays it returns)
     n = sum(r.count for r in runs)
     nodes = first.actor0.shape[1]
-    P = np.zeros((L.NP, n))
-    IP = np.zeros((L.NI, n), dtype=np.int64)
-    S = np.empty((6, n))
-    CA = np.empty((nodes, 3, n))
-    CC = np.empty((nodes, 3, n))
+    P = padded_full((L.NP, n), 0.0)
+    IP = padded_full((L.NI, n), 0, np.int64)
+    S = padded_empty((6, n))
+    CA = padded_empty((nodes, 3, n))
+    CC = padded_empty((nodes, 3, n))
     PH = np.empty(n)
     rps, rips, segs_all = [], [], []
     col = 0
@@ -142,27 +144,27 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
         rps.append(rp)
         rips.append(rip)
         segs_all.append(segs)
-    RP = np.ascontiguousarray(np.stack(rps, axis=1))
-    RIP = np.ascontiguousarray(np.stack(rips, axis=1))
+    RP = padded(np.stack(rps, axis=1))
+    RIP = padded(np.stack(rips, axis=1))
     nseg = max(len(s) for s in segs_all)
-    SEG = np.zeros((nseg, 4, len(runs)))
+    SEG = padded_full((nseg, 4, len(runs)), 0.0)
     for j, segs in enumerate(segs_all):
         SEG[: len(segs), :, j] = np.array(segs)
-    CMD = S[3:6].copy()
-    DRIFT = np.zeros((3, n))
-    PKT = np.zeros((7, n))
+    CMD = padded(S[3:6])
+    DRIFT = padded_full((3, n), 0.0)
+    PKT = padded_full((7, n), 0.0)
     ALIVE = np.ones(n)
     dm = int(IP[L.MEAS_DELAY].max()) + 1
-    MH = np.zeros((dm, 3, n)) if dm > 1 else np.zeros((1, 3, 1))
-    LS = np.ascontiguousarray(RP[L.LEAD0:L.LEAD0 + 6].copy())
-    GUST = np.zeros((3, len(runs)))
+    MH = padded_full((dm, 3, n) if dm > 1 else (1, 3, 1), 0.0)
+    LS = padded(RP[L.LEAD0:L.LEAD0 + 6])
+    GUST = padded_full((3, len(runs)), 0.0)
     dl = int(IP[L.LEAD_DELAY].max()) + 1
-    LH = np.zeros((dl, 6, len(runs)))
-    RW = np.zeros((9, len(runs)))
-    ACC = np.zeros((L.NACC, n))
+    LH = padded_full((dl, 6, len(runs)), 0.0)
+    RW = padded_full((9, len(runs)), 0.0)
+    ACC = padded_full((L.NACC, n), 0.0)
     ACC[L.A_LAST_BAD] = -1.0
     ACC[L.A_LOST_T] = math.inf
-    RACC = np.zeros((L.NRACC, len(runs)))
+    RACC = padded_full((L.NRACC, len(runs)), 0.0)
     RACC[L.R_SEP_MIN] = math.inf
     RACC[L.R_DIV_STEP] = -1.0
     centres = np.ascontiguousarray(first.centres)

@@ -20,6 +20,7 @@ from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
 from ppcrl.core.tile import available_cores, tiles_for
 from ppcrl.engine.batch import Batch
+from ppcrl.engine.padding import is_padded, padded
 
 SEP_EXACT_MAX = 64
 #: shortest chunk (steps) worth the tile kernel's copy of a group in and out of its buffers
@@ -63,49 +64,26 @@ def _kd_separation(batch: Batch, t: float) -> None:
         RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], float(d[:, 1].min()))
 
 
-def padded(a: np.ndarray) -> np.ndarray:
-    """`a` copied into a buffer whose last axis is padded, returned as a view of shape a.shape.
-
-    The batch arrays are (quantity, agent): one agent's quantities lie one row stride apart.
-    With a power-of-two agent count that stride is a multiple of 4 KiB, so all of them fall
-    into one L1 cache set and evict each other; an odd number of 64-byte lines per row
-    spreads them over every set. The view is never contiguous, so the kernel always gets
-    the same array types (one compiled variant).
-    """
-    n = a.shape[-1]
-    npad = -(-(n + 1) // 8) * 8
-    if (npad // 8) % 2 == 0:
-        npad += 8
-    buf = np.empty((*a.shape[:-1], npad), dtype=a.dtype)
-    view = buf[..., :n]
-    view[...] = a
-    return view
-
-
-def _is_padded(a: np.ndarray) -> bool:
-    return a.base is not None and not a.flags.c_contiguous
-
-
 def pad_batch(batch: Batch) -> None:
-    """Re-home the batch's per-agent and per-run arrays in padded buffers (see `padded`).
-
-    Values are unchanged and the batch keeps working as before; arrays are replaced one at a
-    time so the extra memory is at most one array.
+    """Re-home the batch's per-agent and per-run arrays in padded buffers
+    (`ppcrl.engine.padding`), where they are not already (`build_batch` allocates them
+    there): values are unchanged, and arrays are replaced one at a time so the extra memory
+    is at most one array.
     """
     pi = (0, 1, 2, 3, 4)  # P, IP, RP, RIP, SEG (centres and widths stay as they are)
     params = list(batch.params)
     for j in pi:
-        if not _is_padded(params[j]):
+        if not is_padded(params[j]):
             params[j] = padded(params[j])
             batch.params = tuple(params)
     state = list(batch.state)
     for j, a in enumerate(state):
-        if a.ndim > 1 and not _is_padded(a):
+        if a.ndim > 1 and not is_padded(a):
             state[j] = padded(a)
             batch.state = tuple(state)
     acc = list(batch.acc)
     for j, a in enumerate(acc):
-        if not _is_padded(a):
+        if not is_padded(a):
             acc[j] = padded(a)
             batch.acc = tuple(acc)
     del params, state, acc
