@@ -19,7 +19,7 @@ from ppcrl.core import layout as L
 from ppcrl.core.frame import wrap
 from ppcrl.core.funnel import transform
 from ppcrl.core.jit import jit, jit_internal
-from ppcrl.core.libm import asin, atan2, sincos
+from ppcrl.core.libm import atan2, sincos
 from ppcrl.core.rbf import basis, basis3
 
 
@@ -55,10 +55,11 @@ def velocity_command(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyp
     vx = lvx + ux
     vy = lvy + uy
     vz = lvz + uz
-    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    h2 = vx * vx + vy * vy
+    speed = math.sqrt(h2 + vz * vz)
     v_d = min(max(speed, v_min), v_max)
     psi_d = atan2(vy, vx)
-    th_d = asin(min(max(vz / max(speed, 1e-9), -1.0), 1.0))
+    th_d = atan2(vz, math.sqrt(h2))  # = asin(vz/‖V_d‖), without a division and a √ more
     th_d = min(max(th_d, -pitch_max), pitch_max)
     v_cmd = v + speed_gain * (v_d - v)
     psi_cmd = psi + wrap(psi_d - psi)
@@ -136,7 +137,7 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
     Returns (v*, ψ*, θ*, s, Ψ̂ drive, e_x, e_y, e_z, (χ̂_aᵀφ)_x, _y, _z).
     """
     c = p[L.GAIN_C, i]
-    a2 = 2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i]
+    inv_a2 = 1.0 / (2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i])  # 1/(2a²), as the tile kernel
     nu0 = 1.0
     nu1 = 1.0
     nu2 = 1.0
@@ -150,7 +151,7 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
         e2, nu2, _ = transform(w2, z2)
     s = basis3(e0, e1, e2, centres, widths, phi)
     ee = e0 * e0 + e1 * e1 + e2 * e2
-    sa = s / a2  # ‖φ‖²/(2a²)
+    sa = s * inv_a2  # ‖φ‖²/(2a²)
     gain = c + psi_hat * sa
     o0 = 0.0
     o1 = 0.0
@@ -186,7 +187,7 @@ def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):  # type: ignore[no
 def correction(e, nu, gain, o, w, zd, z, ppc):  # type: ignore[no-untyped-def]
     """One axis of U_p: −ν (gain·e + ½(χ̂_aᵀφ)) plus, with PPC, the feed-forward ω ζ̇/ζ."""
     u = -nu * (gain * e + 0.5 * o)
-    return u + w * zd / z if ppc else u
+    return u + w * zd * (1.0 / z) if ppc else u  # 1/ζ: shared with `transform`
 
 
 @jit_internal

@@ -26,10 +26,14 @@ def transform(omega: float, zeta: float) -> tuple[float, float, float]:
     q is returned unclipped so that callers can count |q| ≥ 1 as a funnel violation; e and ν
     use q clipped to ±(1 − Q_EDGE), so they are finite for any finite input.
     """
-    q = omega / zeta
+    # two divisions, not four: 1/ζ (which the law's feed-forward and the metrics share when
+    # inlined together) and 1/(1 − q²); (1 + q)/(1 − q) = (1 + q)²/(1 − q²)
+    iz = 1.0 / zeta
+    q = omega * iz
     qc = min(max(q, -1.0 + Q_EDGE), 1.0 - Q_EDGE)
-    e = log((1.0 + qc) / (1.0 - qc))
-    nu = 2.0 / (zeta * (1.0 - qc * qc))
+    inv = 1.0 / ((1.0 - qc) * (1.0 + qc))
+    e = log((1.0 + qc) * (1.0 + qc) * inv)
+    nu = 2.0 * inv * iz
     return e, nu, q
 
 

@@ -243,9 +243,11 @@ def atan2(y, x):  # type: ignore[no-untyped-def]
     swap = ay > ax
     num = ax if swap else ay
     den = ay if swap else ax
-    a = num / den if den > 0.0 else num * 0.0
-    big = a > _TAN_PI_8
-    t = (a - 1.0) / (a + 1.0) if big else a
+    # t = a = num/den, or (a − 1)/(a + 1) = (num − den)/(num + den) above tan(π/8):
+    # one division either way
+    big = num > _TAN_PI_8 * den
+    t = (num - den if big else num) / (num + den if big else den)
+    t = t if den > 0.0 else num * 0.0
     z = t * t
     w = z * z
     s1 = z * fma(w, fma(w, fma(w, fma(w, fma(w, _AT10, _AT8), _AT6), _AT4), _AT2), _AT0)

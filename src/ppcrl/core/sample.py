@@ -29,7 +29,8 @@ def error_terms(w0, w1, w2, m0, m1, m2, z0, z1, z2,  # type: ignore[no-untyped-d
             wt, wm, zz, et = w1, m1, z1, e1
         else:
             wt, wm, zz, et = w2, m2, z2, e2
-        q = wt / zz
+        iz = 1.0 / zz  # as `transform` computes q (one division shared when inlined)
+        q = wt * iz
         aq = abs(q)
         w2s += wt * wt
         was += abs(wt)
@@ -38,7 +39,7 @@ def error_terms(w0, w1, w2, m0, m1, m2, z0, z1, z2,  # type: ignore[no-untyped-d
         q2s += q * q
         qas += aq
         rmax = max(rmax, aq)
-        rmax_m = max(rmax_m, abs(wm) / zz)
+        rmax_m = max(rmax_m, abs(wm) * iz)
         viol = viol or aq >= 1.0
         bad = bad or abs(wt) > mu_inf
     return w2s, was, e2s, eas, q2s, qas, rmax, rmax_m, viol, bad

@@ -62,7 +62,7 @@ from ppcrl.core.controller import (
     velocity_error_sq,
 )
 from ppcrl.core.funnel import transform
-from ppcrl.core.libm import exp, sincos
+from ppcrl.core.libm import exp, fma, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rbf import node3, node_gain
 from ppcrl.core.sample import error_terms
@@ -102,7 +102,7 @@ MU0 = 13  # 3 rows
 MU_INF, RHO = 16, 17
 ETA = 18  # 3 rows, true rates
 KVE = 21  # speed gain k_v/η_v (η_v the nominal speed rate known to the controller)
-GC, A2, GB, KA, KC = 22, 23, 24, 25, 26  # c, 2a², b, k_a, k_c
+GC, IA2, GB, KA, KC = 22, 23, 24, 25, 26  # c, 1/(2a²), b, k_a, k_c
 VMIN, VMAX, PMAX, AMIN, AMAX, CRS, VRT = 28, 29, 30, 31, 32, 33, 34
 CVMIN, CVMAX, CPMAX, RV, RPSI, RTH = 35, 36, 37, 38, 39, 40
 PPC, RL, DECAY = 41, 42, 43  # kind ≠ NO_PPC, kind ≠ NO_RL (1.0/0.0), e^(−b dt)
@@ -491,7 +491,7 @@ def _gather(buf, nrow, a_lo, a_hi, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, c
         p = _lane(li, nrow)
         buf[p + PH * T] = PH_[i]
         buf[p + KVE * T] = P[L.K_V, i] / P[L.ETA_NOM, i]
-        buf[p + A2 * T] = 2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i]
+        buf[p + IA2 * T] = 1.0 / (2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i])
         buf[p + DECAY * T] = exp(-P[L.GAIN_B, i] * dt)
         kind = IP[L.KIND, i]
         buf[p + PPC * T] = 0.0 if kind == L.NO_PPC else 1.0
@@ -575,9 +575,8 @@ def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped
             o1 += tb[q + 2 * T] * f
             o2 += tb[q + 3 * T] * f
         tb[SS * T + l] = s
-        a2 = tb[A2 * T + l]
         ee = e0 * e0 + e1 * e1 + e2 * e2
-        sa = s / a2
+        sa = s * tb[IA2 * T + l]
         gain = tb[GC * T + l] + tb[PH * T + l] * sa
         rl = tb[RL * T + l] != 0.0
         o0 = o0 if rl else 0.0
@@ -686,12 +685,12 @@ def _integrate(buf, b, dt):  # type: ignore[no-untyped-def]
         for j in range(NN):
             q = (NODES + NB * j) * T + l
             f = tb[q]
-            a0 += f * tb[q + T]
-            a1 += f * tb[q + 2 * T]
-            a2 += f * tb[q + 3 * T]
-            c0 += f * tb[q + 4 * T]
-            c1 += f * tb[q + 5 * T]
-            c2 += f * tb[q + 6 * T]
+            a0 = fma(f, tb[q + T], a0)
+            a1 = fma(f, tb[q + 2 * T], a1)
+            a2 = fma(f, tb[q + 3 * T], a2)
+            c0 = fma(f, tb[q + 4 * T], c0)
+            c1 = fma(f, tb[q + 5 * T], c1)
+            c2 = fma(f, tb[q + 6 * T], c2)
         da0, dc0 = _learn_delta(a0, c0, inv, ea, ec)
         da1, dc1 = _learn_delta(a1, c1, inv, ea, ec)
         da2, dc2 = _learn_delta(a2, c2, inv, ea, ec)
@@ -703,8 +702,8 @@ def _integrate(buf, b, dt):  # type: ignore[no-untyped-def]
                 dc = dc0 if c == 0 else (dc1 if c == 1 else dc2)
                 wa = tb[q + (1 + c) * T]
                 wc = tb[q + (4 + c) * T]
-                tb[q + (1 + c) * T] = wa + f * da if move else wa
-                tb[q + (4 + c) * T] = wc + f * dc if move else wc
+                tb[q + (1 + c) * T] = fma(f, da, wa) if move else wa
+                tb[q + (4 + c) * T] = fma(f, dc, wc) if move else wc
 
 
 def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
