@@ -23,15 +23,10 @@ def _sincos(x: float) -> tuple[float, float]:
     return math.sin(x), math.cos(x)
 
 
-def _mul_add(x: float, y: float, z: float) -> float:
-    return x * y + z
-
-
 #: libm function → the `math` function a port would call
 AS_MATH: dict[Any, Any] = {
     libm.exp: math.exp, libm.log: math.log, libm.sin: math.sin, libm.cos: math.cos,
     libm.sincos: _sincos, libm.atan2: math.atan2, libm.asin: math.asin,
-    libm.fma: _mul_add,  # what a port writes: a multiply and an add
 }
 
 _done: dict[tuple[int, bool], types.FunctionType] = {}
@@ -51,6 +46,4 @@ def pure(fn: Any, exact: bool = False) -> Any:
     for name, val in list(glb.items()):
         if isinstance(val, Dispatcher):
             glb[name] = pure(val, exact)
-        elif not exact and isinstance(val, types.FunctionType) and val in AS_MATH:
-            glb[name] = AS_MATH[val]  # fma, called directly outside libm
     return out

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from ppcrl.core.jit import jit, jit_inline, jit_internal
-from ppcrl.core.libm import exp, fma
+from ppcrl.core.libm import exp
 
 
 @jit
@@ -69,34 +69,34 @@ def learn_step_at(
         c2 = 0.0
         for j in range(phi.shape[0]):
             f = phi[j]
-            a0 = fma(f, ca[j, 0, col], a0)
-            a1 = fma(f, ca[j, 1, col], a1)
-            a2 = fma(f, ca[j, 2, col], a2)
-            c0 = fma(f, cc[j, 0, col], c0)
-            c1 = fma(f, cc[j, 1, col], c1)
-            c2 = fma(f, cc[j, 2, col], c2)
+            a0 += f * ca[j, 0, col]
+            a1 += f * ca[j, 1, col]
+            a2 += f * ca[j, 2, col]
+            c0 += f * cc[j, 0, col]
+            c1 += f * cc[j, 1, col]
+            c2 += f * cc[j, 2, col]
         da0, dc0 = _learn_delta(a0, c0, inv, ea, ec)
         da1, dc1 = _learn_delta(a1, c1, inv, ea, ec)
         da2, dc2 = _learn_delta(a2, c2, inv, ea, ec)
         for j in range(phi.shape[0]):
             f = phi[j]
-            ca[j, 0, col] = fma(f, da0, ca[j, 0, col])
-            ca[j, 1, col] = fma(f, da1, ca[j, 1, col])
-            ca[j, 2, col] = fma(f, da2, ca[j, 2, col])
-            cc[j, 0, col] = fma(f, dc0, cc[j, 0, col])
-            cc[j, 1, col] = fma(f, dc1, cc[j, 1, col])
-            cc[j, 2, col] = fma(f, dc2, cc[j, 2, col])
+            ca[j, 0, col] += f * da0
+            ca[j, 1, col] += f * da1
+            ca[j, 2, col] += f * da2
+            cc[j, 0, col] += f * dc0
+            cc[j, 1, col] += f * dc1
+            cc[j, 2, col] += f * dc2
         return
     for k in range(ca.shape[1]):
         a_comp = 0.0
         c_comp = 0.0
         for j in range(phi.shape[0]):
-            a_comp = fma(phi[j], ca[j, k, col], a_comp)
-            c_comp = fma(phi[j], cc[j, k, col], c_comp)
+            a_comp += phi[j] * ca[j, k, col]
+            c_comp += phi[j] * cc[j, k, col]
         da, dc = _learn_delta(a_comp, c_comp, inv, ea, ec)
         for j in range(phi.shape[0]):
-            ca[j, k, col] = fma(phi[j], da, ca[j, k, col])
-            cc[j, k, col] = fma(phi[j], dc, cc[j, k, col])
+            ca[j, k, col] += phi[j] * da
+            cc[j, k, col] += phi[j] * dc
 
 
 @jit_inline

@@ -62,7 +62,7 @@ from ppcrl.core.controller import (
     velocity_error_sq,
 )
 from ppcrl.core.funnel import transform
-from ppcrl.core.libm import exp, fma, sincos
+from ppcrl.core.libm import exp, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rbf import node3, node_gain
 from ppcrl.core.sample import error_terms
@@ -685,12 +685,12 @@ def _integrate(buf, b, dt):  # type: ignore[no-untyped-def]
         for j in range(NN):
             q = (NODES + NB * j) * T + l
             f = tb[q]
-            a0 = fma(f, tb[q + T], a0)
-            a1 = fma(f, tb[q + 2 * T], a1)
-            a2 = fma(f, tb[q + 3 * T], a2)
-            c0 = fma(f, tb[q + 4 * T], c0)
-            c1 = fma(f, tb[q + 5 * T], c1)
-            c2 = fma(f, tb[q + 6 * T], c2)
+            a0 += f * tb[q + T]
+            a1 += f * tb[q + 2 * T]
+            a2 += f * tb[q + 3 * T]
+            c0 += f * tb[q + 4 * T]
+            c1 += f * tb[q + 5 * T]
+            c2 += f * tb[q + 6 * T]
         da0, dc0 = _learn_delta(a0, c0, inv, ea, ec)
         da1, dc1 = _learn_delta(a1, c1, inv, ea, ec)
         da2, dc2 = _learn_delta(a2, c2, inv, ea, ec)
@@ -702,8 +702,8 @@ def _integrate(buf, b, dt):  # type: ignore[no-untyped-def]
                 dc = dc0 if c == 0 else (dc1 if c == 1 else dc2)
                 wa = tb[q + (1 + c) * T]
                 wc = tb[q + (4 + c) * T]
-                tb[q + (1 + c) * T] = fma(f, da, wa) if move else wa
-                tb[q + (4 + c) * T] = fma(f, dc, wc) if move else wc
+                tb[q + (1 + c) * T] = wa + f * da if move else wa
+                tb[q + (4 + c) * T] = wc + f * dc if move else wc
 
 
 def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
