@@ -35,7 +35,8 @@ def _child(agents: int, steps: int, batches: int, out: Path) -> None:
     run_batch(build_batch([run] * min(runs, 64)), log_every=0)  # compile
     built = [build_batch([run] * runs) for _ in range(batches)]
     variant = tiles_for(7)
-    entries = {name: a for (name, _, _), a in zip(_BY_ADDRESS, variant.addresses or (), strict=True)}
+    addresses = variant.addresses or ()
+    entries = {name: a for (name, _, _), a in zip(_BY_ADDRESS, addresses, strict=True)}
     for cres in variant.kernel.overloads.values():
         entries["kernel"] = int(cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name))
     (out / "entries.json").write_text(json.dumps(entries))
