@@ -286,7 +286,9 @@ def print_table(r: dict[str, Any], console: Console) -> None:
                   f"{r['ratio_vs_solve_ivp'][a]:.0f}", f"{x['peak_bytes_per_agent']:.0f}",
                   f"{x['tile_share']:.2f}")
     console.print(t)
-    s = Table(title="figures and targets")
+    s = Table(title="figures and targets",
+              caption=("--quick: shorter runs, one try each above 1,024 agents, so noisier; the "
+                       "targets are judged on a full run") if r["quick"] else None)
     s.add_column("figure")
     s.add_column("measured", justify="right")
     s.add_column("target")
