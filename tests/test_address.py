@@ -79,6 +79,8 @@ def test_the_kernel_waits_for_a_loop_the_helper_is_compiling() -> None:
     while helper.state.get("a") is None and time.monotonic() < deadline:
         time.sleep(0.01)
     assert helper.state["a"] == "start"  # it is compiling "a" (for a second)
+    helper.wait_for("a", timeout=0.05)  # a hung helper: give up, compile it here
+    assert helper.state["a"] == "start"
     helper.wait_for("a")
     assert helper.state["a"] == "done"
     helper.stop()

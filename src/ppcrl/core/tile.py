@@ -43,6 +43,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 import types
 from collections.abc import Callable
 from typing import Any
@@ -744,6 +745,9 @@ def _log(buf, b, nl, nodes, LOG, j, i0):  # type: ignore[no-untyped-def]
         LOG[j, 22, i] = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
 
 
+#: seconds to wait for a lane loop the helper is compiling (one takes ≈ 0.1–2 s) before
+#: compiling it here instead: a helper that hangs must not hang this process
+HELPER_PATIENCE = 120.0
 #: the lane loops in the order a helper process compiles them on a cold cache (largest
 #: first, `ppcrl.core.precompile`) while this process compiles the kernel and then works
 #: through the same list from the other end; each side loads from the cache what the
@@ -905,11 +909,16 @@ class _Helper:
                 self.closed = True
                 self.changed.notify_all()
 
-    def wait_for(self, name: str) -> None:
-        """If the helper is compiling `name`, wait until it is done (or has stopped)."""
+    def wait_for(self, name: str, timeout: float = HELPER_PATIENCE) -> None:
+        """If the helper is compiling `name`, wait until it is done, has stopped, or
+        `timeout` seconds have passed (then this process compiles it itself)."""
+        deadline = time.monotonic() + timeout
         with self.changed:
             while self.state.get(name) == "start" and not self.closed:
-                self.changed.wait()
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    return
+                self.changed.wait(left)
 
     def stop(self) -> None:
         self.process.terminate()
