@@ -10,7 +10,7 @@ them — glibc's scalar calls cannot be vectorized without SVML, which this llvm
 (b) the interpreted versions give the same bits as the compiled ones (`fma` is the
 hardware instruction compiled and exact rational arithmetic interpreted), and (c) results do
 not depend on the machine's libm version. Algorithms: Cody–Waite argument reduction and
-fdlibm/Taylor polynomials. Accuracy (tests/test_libm.py): ≤ 2 ulp against glibc; exp
+fdlibm, Taylor or minimax polynomials. Accuracy (tests/test_libm.py): ≤ 2 ulp against glibc; exp
 covers all finite inputs (underflow to 0, overflow to inf), log all positive normal
 inputs, sin/cos |x| < 1e5 rad (reduction by π/2 in three parts), asin |x| ≤ 1.
 """
@@ -102,6 +102,19 @@ _SQRT2 = 1.4142135623730951
 _NAN = float("nan")
 _NINF = float("-inf")
 _MANT = 0x000FFFFFFFFFFFFF
+#: e^r ≈ 1 + r + r²(E2 + E3 r + … + E11 r⁹) on |r| ≤ ln2/2 (× 1.0005): minimax for the
+#: relative error (Remez exchange in 60-digit arithmetic, mpmath; max 3.6e-18 before the
+#: coefficients are rounded), two terms fewer than the Taylor polynomial of the same accuracy
+_E2 = 0.5000000000000011
+_E3 = 0.16666666666666413
+_E4 = 0.041666666666529996
+_E5 = 0.008333333333494656
+_E6 = 0.0013888888943678758
+_E7 = 0.0001984126950627716
+_E8 = 2.4801493042973214e-05
+_E9 = 2.7557586534982085e-06
+_E10 = 2.763027006918931e-07
+_E11 = 2.5000045573220683e-08
 _ONE = 0x3FF0000000000000
 
 
@@ -110,20 +123,18 @@ def exp(x):  # type: ignore[no-untyped-def]
     """e^x."""
     x = -1400.0 if x < -1400.0 else x  # NaN passes both clamps
     x = 1400.0 if x > 1400.0 else x
-    kf = (x * _LOG2E + _SHIFT) - _SHIFT
-    r = (x - kf * _LN2_HI) - kf * _LN2_LO
-    p = 1.0 / 6227020800.0
-    p = fma(p, r, 1.0 / 479001600.0)
-    p = fma(p, r, 1.0 / 39916800.0)
-    p = fma(p, r, 1.0 / 3628800.0)
-    p = fma(p, r, 1.0 / 362880.0)
-    p = fma(p, r, 1.0 / 40320.0)
-    p = fma(p, r, 1.0 / 5040.0)
-    p = fma(p, r, 1.0 / 720.0)
-    p = fma(p, r, 1.0 / 120.0)
-    p = fma(p, r, 1.0 / 24.0)
-    p = fma(p, r, 1.0 / 6.0)
-    p = fma(p, r, 0.5)
+    kf = fma(x, _LOG2E, _SHIFT) - _SHIFT
+    r = fma(-kf, _LN2_LO, fma(-kf, _LN2_HI, x))  # the first product is exact
+    p = _E11
+    p = fma(p, r, _E10)
+    p = fma(p, r, _E9)
+    p = fma(p, r, _E8)
+    p = fma(p, r, _E7)
+    p = fma(p, r, _E6)
+    p = fma(p, r, _E5)
+    p = fma(p, r, _E4)
+    p = fma(p, r, _E3)
+    p = fma(p, r, _E2)
     p = fma(p, r, 1.0)
     p = fma(p, r, 1.0)
     k = int(kf) if kf == kf else 0
