@@ -4,11 +4,47 @@ import hashlib
 from pathlib import Path
 
 from numba import njit
+from numba.core import typed_passes, untyped_passes
+from numba.core.compiler import CompilerBase, DefaultPassBuilder
+from numba.core.compiler_machinery import PassManager
+
+#: passes of Numba's nopython pipeline that the core's code has no use for: with-contexts,
+#: closures and `make_function`, `literally`/`literal_unroll`, dead-branch pruning on
+#: literal arguments, dynamic raises, the generic and array-expression rewrites, and the
+#: checks and annotations made for error messages and reports. The core is scalar code
+#: with loops, plain tuples and array indexing; a change that needs one of these fails to
+#: compile (the test suite compiles every function) rather than miscompiling.
+_UNUSED_PASSES = (
+    untyped_passes.WithLifting, untyped_passes.InlineClosureLikes,
+    untyped_passes.DeadBranchPrune, untyped_passes.GenericRewrites,
+    untyped_passes.RewriteDynamicRaises, untyped_passes.MakeFunctionToJitFunction,
+    untyped_passes.FindLiterallyCalls, untyped_passes.LiteralUnroll,
+    untyped_passes.LiteralPropagationSubPipelinePass, typed_passes.NopythonRewrites,
+    typed_passes.NoPythonSupportedFeatureValidation, typed_passes.IRLegalization,
+    typed_passes.AnnotateTypes, typed_passes.DumpParforDiagnostics,
+)
+
+
+class LeanCompiler(CompilerBase):  # type: ignore[misc]
+    """Numba's nopython pipeline without `_UNUSED_PASSES`: ≈ 14 % less single-core compile
+    for the engine on a cold cache (docs/performance.md), the same results bit for bit and
+    practically the same machine code (the lane loops' instruction counts differ by ± 3)."""
+
+    def define_pipelines(self) -> list[PassManager]:
+        default = DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm = PassManager("lean nopython")
+        for pass_class, description in default.passes:
+            if pass_class not in _UNUSED_PASSES:
+                pm.add_pass(pass_class, description)
+        pm.finalize()
+        return [pm]
+
 
 #: Decorator for scalar core functions: compiled, cached across processes, inlinable.
 #: error_model="numpy": a float division by zero gives inf/nan (caught by the kernel's
 #: divergence check) instead of raising, which keeps branches out of the inner loop.
-jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
+           pipeline_class=LeanCompiler)
 
 #: The same without reference counting (Numba's `_nrt=False`) and always inlined into the
 #: caller (LLVM alwaysinline): for functions that allocate nothing and sit in a kernel's
@@ -16,14 +52,14 @@ jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 #: loops; without reference counting, array arguments cost no atomic operations (on
 #: counters shared by all threads). Callable from Python (the equations users call).
 jit_inline = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
-                  _nrt=False, forceinline=True)
+                  _nrt=False, forceinline=True, pipeline_class=LeanCompiler)
 
 #: `jit_inline` for internal helpers that only compiled code calls: no CPython or C
 #: wrapper is generated, which takes about a fifth off a cold compile (≈ 25 functions).
 #: From Python, call their `.py_func`.
 jit_internal = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
                     _nrt=False, forceinline=True, no_cpython_wrapper=True,
-                    no_cfunc_wrapper=True)
+                    no_cfunc_wrapper=True, pipeline_class=LeanCompiler)
 
 def _install_core_cache_stamp() -> None:
     """Make every cached core function depend on all of `ppcrl.core`'s sources.

@@ -38,6 +38,7 @@ from ppcrl.core.controller import (
 )
 from ppcrl.core.disturbance import additive
 from ppcrl.core.funnel import transform
+from ppcrl.core.jit import LeanCompiler
 from ppcrl.core.libm import exp, sin, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rng import normal, uniform
@@ -423,7 +424,8 @@ def _variant(faults: bool, literal: bool):  # type: ignore[no-untyped-def]
     fn = types.FunctionType(_advance.__code__, glb, name)
     fn.__qualname__ = name
     fn.__doc__ = _advance.__doc__
-    return njit(cache=True, nogil=True, error_model="numpy")(fn)
+    return njit(cache=True, nogil=True, error_model="numpy",  # type: ignore[call-overload]
+                pipeline_class=LeanCompiler)(fn)
 
 
 #: (faults, literal) → kernel; each compiles on first use only.
