@@ -10,34 +10,45 @@ from numba.core.compiler_machinery import PassManager
 
 #: passes of Numba's nopython pipeline that the core's code has no use for: with-contexts,
 #: closures and `make_function`, `literally`/`literal_unroll`, dead-branch pruning on
-#: literal arguments, dynamic raises, the generic and array-expression rewrites, and the
-#: checks and annotations made for error messages and reports. The core is scalar code
-#: with loops, plain tuples and array indexing; a change that needs one of these fails to
-#: compile (the test suite compiles every function) rather than miscompiling.
+#: literal arguments, dynamic raises, the generic and array-expression rewrites, the
+#: unsupported-feature check and the type annotations made for reports. The core is scalar
+#: code with loops, plain tuples and array indexing; a change that needs one of these fails
+#: to compile (the test suite compiles every function) rather than miscompiling.
 _UNUSED_PASSES = (
     untyped_passes.WithLifting, untyped_passes.InlineClosureLikes,
     untyped_passes.DeadBranchPrune, untyped_passes.GenericRewrites,
     untyped_passes.RewriteDynamicRaises, untyped_passes.MakeFunctionToJitFunction,
     untyped_passes.FindLiterallyCalls, untyped_passes.LiteralUnroll,
     untyped_passes.LiteralPropagationSubPipelinePass, typed_passes.NopythonRewrites,
-    typed_passes.NoPythonSupportedFeatureValidation, typed_passes.IRLegalization,
-    typed_passes.AnnotateTypes, typed_passes.DumpParforDiagnostics,
+    typed_passes.NoPythonSupportedFeatureValidation, typed_passes.AnnotateTypes,
+    typed_passes.DumpParforDiagnostics,
 )
 
 
 class LeanCompiler(CompilerBase):  # type: ignore[misc]
-    """Numba's nopython pipeline without `_UNUSED_PASSES`: ≈ 14 % less single-core compile
-    for the engine on a cold cache (docs/performance.md), the same results bit for bit and
-    practically the same machine code (the lane loops' instruction counts differ by ± 3)."""
+    """Numba's nopython pipeline without `_UNUSED_PASSES`, for functions with reference
+    counting: the same results bit for bit and practically the same machine code (the lane
+    loops' instruction counts differ by ± 3), less to compile (docs/performance.md)."""
+
+    unused: tuple = _UNUSED_PASSES
 
     def define_pipelines(self) -> list[PassManager]:
         default = DefaultPassBuilder.define_nopython_pipeline(self.state)
         pm = PassManager("lean nopython")
         for pass_class, description in default.passes:
-            if pass_class not in _UNUSED_PASSES:
+            if pass_class not in self.unused:
                 pm.add_pass(pass_class, description)
         pm.finalize()
         return [pm]
+
+
+class NoRefcountCompiler(LeanCompiler):  # type: ignore[misc]
+    """`LeanCompiler` for functions compiled without reference counting (`_nrt=False`,
+    which cannot allocate): also without IR legalization, whose main work is placing the
+    variable deletions that reference counting needs (with it, a function with reference
+    counting would never free its arrays: tests/test_jit.py)."""
+
+    unused: tuple = (*_UNUSED_PASSES, typed_passes.IRLegalization)
 
 
 #: Decorator for scalar core functions: compiled, cached across processes, inlinable.
@@ -52,14 +63,14 @@ jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type:
 #: loops; without reference counting, array arguments cost no atomic operations (on
 #: counters shared by all threads). Callable from Python (the equations users call).
 jit_inline = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
-                  _nrt=False, forceinline=True, pipeline_class=LeanCompiler)
+                  _nrt=False, forceinline=True, pipeline_class=NoRefcountCompiler)
 
 #: `jit_inline` for internal helpers that only compiled code calls: no CPython or C
 #: wrapper is generated, which takes about a fifth off a cold compile (≈ 25 functions).
 #: From Python, call their `.py_func`.
 jit_internal = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
                     _nrt=False, forceinline=True, no_cpython_wrapper=True,
-                    no_cfunc_wrapper=True, pipeline_class=LeanCompiler)
+                    no_cfunc_wrapper=True, pipeline_class=NoRefcountCompiler)
 
 def _install_core_cache_stamp() -> None:
     """Make every cached core function depend on all of `ppcrl.core`'s sources.

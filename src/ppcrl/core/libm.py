@@ -23,12 +23,12 @@ from numba import njit
 from numba import types as nbt
 from numba.extending import intrinsic, overload
 
-from ppcrl.core.jit import LeanCompiler
+from ppcrl.core.jit import NoRefcountCompiler
 
 #: scalar, inlined into every caller (LLVM alwaysinline), no reference counting, no
 #: Python wrapper (compiled code calls these; from Python, call `.py_func`)
 _fjit = njit(cache=True, nogil=True, error_model="numpy", forceinline=True, _nrt=False,  # type: ignore[call-overload]
-             no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=LeanCompiler)
+             no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=NoRefcountCompiler)
 
 
 def f64_from_bits(i: int) -> float:

@@ -63,7 +63,7 @@ from ppcrl.core.controller import (
     velocity_error_sq,
 )
 from ppcrl.core.funnel import transform
-from ppcrl.core.jit import LeanCompiler
+from ppcrl.core.jit import NoRefcountCompiler
 from ppcrl.core.libm import exp, sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.rbf import node3, node_gain
@@ -90,11 +90,11 @@ NN = 7
 #: the lane loops and copies: compiled apart, allocate nothing, no reference counting, no
 #: Python wrapper (only the kernel calls them)
 _lanes = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: ignore[call-overload]
-              no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=LeanCompiler)
+              no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=NoRefcountCompiler)
 #: the kernel: allocates nothing either (its work arrays come from `_Variant.scratch`), so
 #: no reference counting (less code to compile) and its result goes into scratch[0]
 _kernel = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: ignore[call-overload]
-               pipeline_class=LeanCompiler)  # type: ignore[call-overload]
+               pipeline_class=NoRefcountCompiler)  # type: ignore[call-overload]
 
 # ---- rows of a tile (per lane) ----
 X, Y, Z, V, PSI, TH = range(6)  # follower state
