@@ -94,7 +94,7 @@ _lanes = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: 
 #: the kernel: allocates nothing either (its work arrays come from `_Variant.scratch`), so
 #: no reference counting (less code to compile) and its result goes into scratch[0]
 _kernel = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: ignore[call-overload]
-               pipeline_class=NoRefcountCompiler)  # type: ignore[call-overload]
+               pipeline_class=NoRefcountCompiler)
 
 # ---- rows of a tile (per lane) ----
 X, Y, Z, V, PSI, TH = range(6)  # follower state
@@ -142,7 +142,7 @@ NRR = 16
 _A = nbt.Array(nbt.float64, 1, "C")
 _IA = nbt.Array(nbt.int64, 1, "C")
 _I, _F, _B, _N = nbt.int64, nbt.float64, nbt.boolean, nbt.none
-# the batch arrays are never contiguous (`ppcrl.engine.driver.padded`): layout "A"
+# the batch arrays are never contiguous (`ppcrl.engine.padding`): layout "A"
 _P2, _I2, _P3 = (nbt.Array(nbt.float64, 2, "A"), nbt.Array(nbt.int64, 2, "A"),
                  nbt.Array(nbt.float64, 3, "A"))
 _C2 = nbt.Array(nbt.float64, 2, "C")
