@@ -10,10 +10,9 @@ from ppcrl.bench.pure import pure
 from ppcrl.bench.reference import run_reference
 from ppcrl.core import layout as L
 from ppcrl.core.controller import control
-from ppcrl.core.kernel import kernel_for, run_groups
 from ppcrl.engine import driver
 from ppcrl.engine.batch import build_batch
-from ppcrl.engine.driver import run_batch
+from ppcrl.engine.driver import run_batch, run_groups
 from ppcrl.engine.padding import padded
 from ppcrl.engine.setup import resolve
 
@@ -85,23 +84,6 @@ def test_threads_chunks_and_groups_do_not_change_bits(faulty: bool) -> None:
         kern(k, k1, n, b.dt, steady, 0, 1, True, b.params, b.state, b.acc, (log, llog), groups)
         k = k1
     assert all(np.array_equal(x, y, equal_nan=True) for x, y in zip(want, _state(b), strict=True))
-
-
-def test_specialised_kernel_equals_general_kernel() -> None:
-    runs = [_paper(2.0), _paper(2.0)]
-    fast = build_batch(runs)
-    assert driver.choose_kernel(fast) is kernel_for(False, False)
-    run_batch(fast)
-    general = build_batch(runs)
-    driver.pad_batch(general)
-    RIP = general.params[3]
-    groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], 4)
-    log, llog = padded(np.zeros((1, 37, 1))), padded(np.zeros((1, 6, 1)))
-    n = general.steps
-    kernel_for(True, True)(0, n + 1, n, general.dt, int(np.ceil(0.8 * n)), 0, 1, True,
-                           general.params, general.state, general.acc, (log, llog), groups)
-    assert all(np.array_equal(x, y, equal_nan=True)
-               for x, y in zip(_state(fast), _state(general), strict=True))
 
 
 def test_padding_keeps_values_and_shapes() -> None:

@@ -49,7 +49,6 @@ def test_throughput_rows(bench: dict) -> None:
         assert r["agent_steps_per_second"] > 0
         assert r["peak_bytes_per_agent"] > 0
         assert r["agent_step_seconds"] == pytest.approx(1.0 / r["agent_steps_per_second"])
-        assert r["tile_share"] == 1.0  # every size on the tile kernel (8 lanes at 4 agents)
     for key in ("ratio_vs_naive", "ratio_vs_solve_ivp"):
         assert {"4", "16384"} <= set(bench[key])
         assert all(v > 0 for v in bench[key].values())

@@ -6,7 +6,7 @@ from numba import njit
 from numba.core import typed_passes
 from numba.core.runtime import _nrt_python, rtsys
 
-from ppcrl.core import controller, kernel, libm, tile
+from ppcrl.core import controller, libm, variants
 from ppcrl.core.funnel import funnel
 from ppcrl.core.jit import _UNUSED_PASSES, LeanCompiler, NoRefcountCompiler
 
@@ -55,8 +55,8 @@ def test_functions_with_reference_counting_free_what_they_allocate() -> None:
 
 
 def test_the_engine_uses_them() -> None:
-    for dispatcher in (funnel, libm.exp, tile.tiles_for(3).kernel,
-                       tile.tiles_for(3).lanes["_control"]):
+    for dispatcher in (funnel, libm.exp, variants.tiles_for(3).kernel,
+                       variants.tiles_for(3).lanes["_control"]):
         assert dispatcher._compiler.pipeline_class is NoRefcountCompiler
-    for dispatcher in (controller.control, kernel.kernel_for(False, False)):
+    for dispatcher in (controller.control,):
         assert dispatcher._compiler.pipeline_class is LeanCompiler

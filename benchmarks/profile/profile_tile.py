@@ -5,7 +5,7 @@
 Builds `--batches` batches of paper runs (agents = runs × 4, logging off), compiles, then
 runs them one after the other while `perf record -e cpu-clock` samples this process (so
 the build and the compile are not in the profile). Samples are attributed to the kernel and
-to each lane loop it calls by address (their entry points from `ppcrl.core.tile`: each
+to each lane loop it calls by address (their entry points from `ppcrl.core.variants`: each
 sample goes to the nearest entry below it); the rest is named by perf's own symbols
 (NumPy, Python, the OS). Prints one line per place with its share of the samples, then the
 engine's ns per agent-step over the profiled runs. Needs `perf` on PATH and permission to
@@ -26,7 +26,7 @@ from pathlib import Path
 
 def _child(agents: int, steps: int, batches: int, out: Path) -> None:
     from ppcrl.bench.harness import UAVS, _paper
-    from ppcrl.core.tile import _BY_ADDRESS, tiles_for
+    from ppcrl.core.variants import BY_ADDRESS, tiles_for
     from ppcrl.engine.batch import build_batch
     from ppcrl.engine.driver import run_batch
 
@@ -36,7 +36,7 @@ def _child(agents: int, steps: int, batches: int, out: Path) -> None:
     built = [build_batch([run] * runs) for _ in range(batches)]
     variant = tiles_for(7)
     addresses = variant.addresses or ()
-    entries = {name: a for (name, _, _), a in zip(_BY_ADDRESS, addresses, strict=True)}
+    entries = {name: a for (name, _, _), a in zip(BY_ADDRESS, addresses, strict=True)}
     for cres in variant.kernel.overloads.values():
         entries["kernel"] = int(cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name))
     (out / "entries.json").write_text(json.dumps(entries))
@@ -44,13 +44,11 @@ def _child(agents: int, steps: int, batches: int, out: Path) -> None:
     while not (out / "go").exists():
         time.sleep(0.05)
     wall = 0.0
-    share = 1.0
     for b in built:
         raw = run_batch(b, log_every=0)
         wall += raw.wall_time_s
-        share = min(share, raw.tile_share)
     (out / "result.json").write_text(json.dumps(
-        {"ns_per_agent_step": wall / (batches * runs * UAVS * steps) * 1e9, "tile_share": share}))
+        {"ns_per_agent_step": wall / (batches * runs * UAVS * steps) * 1e9}))
 
 
 def main() -> int:
@@ -107,8 +105,7 @@ def main() -> int:
     print(f"{total} samples; {a.agents} agents, {a.steps} steps, {a.batches} batches")
     for name, n in counts.most_common(15):
         print(f"{100 * n / total:6.1f} %  {name}")
-    print(f"{result['ns_per_agent_step']:.1f} ns per agent-step over the profiled runs "
-          f"(tile share {result['tile_share']:.2f})")
+    print(f"{result['ns_per_agent_step']:.1f} ns per agent-step over the profiled runs")
     return 0
 
 

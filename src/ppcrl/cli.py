@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from ppcrl.core.kinds import KIND_HELP
 from ppcrl.errors import ScenarioError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -35,7 +36,7 @@ def run(
     scenario: Annotated[str, typer.Argument(help="built-in name or TOML file")] = "paper",
     out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("runs/paper"),
     controller: Annotated[
-        str | None, typer.Option("--controller", help="ppc-rl | no-rl | no-ppc | literal")
+        str | None, typer.Option("--controller", help=KIND_HELP)
     ] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
     no_acmi: Annotated[bool, typer.Option("--no-acmi", help="skip flight.acmi")] = False,

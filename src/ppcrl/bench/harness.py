@@ -20,7 +20,6 @@ Definitions (all on the default ppc-rl controller, dt = 0.01 s, logging off unle
   run (warmup_seconds_*: the general kernel, what `ppcrl run` compiles) and of a batch of
   32 such runs (warmup_seconds_*_batch: the vectorized tile kernel, what batches,
   sweeps and campaigns compile).
-- tile_share: share of the work the vectorized tile kernel did (the rest: general kernel).
 """
 
 import datetime
@@ -127,7 +126,6 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     best = math.inf
     for _ in range(extra_runs):
         best = min(best, run_batch(build_batch([r] * runs), log_every=0).wall_time_s)
-    share = 0.0
     build_peak: float | None = None
     if trace_build:
         tracemalloc.start()
@@ -145,13 +143,12 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     tracemalloc.start()
     raw = run_batch(b, log_every=0)
     best = min(best, raw.wall_time_s)
-    share = raw.tile_share
     run_peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     del b
     n = runs * UAVS
     peak = max(before + largest, after + run_peak)
-    return {"agents": n, "steps": steps, "threads": worker_count(n), "tile_share": share,
+    return {"agents": n, "steps": steps, "threads": worker_count(n),
             "agent_steps_per_second": n * steps / best,
             "agent_step_seconds": best / (n * steps),
             "peak_bytes_per_agent": peak / n,
@@ -278,13 +275,11 @@ def print_table(r: dict[str, Any], console: Console) -> None:
     t.add_column("× naive", justify="right")
     t.add_column("× solve_ivp", justify="right")
     t.add_column("peak B/agent", justify="right")
-    t.add_column("tile share", justify="right")
     for x in r["throughput"]:
         a = str(x["agents"])
         t.add_row(f"{x['agents']:,}", str(x["threads"]), f"{x['agent_steps_per_second']:.3g}",
                   f"{x['agent_step_seconds'] * 1e9:.0f}", f"{r['ratio_vs_naive'][a]:.0f}",
-                  f"{r['ratio_vs_solve_ivp'][a]:.0f}", f"{x['peak_bytes_per_agent']:.0f}",
-                  f"{x['tile_share']:.2f}")
+                  f"{r['ratio_vs_solve_ivp'][a]:.0f}", f"{x['peak_bytes_per_agent']:.0f}")
     console.print(t)
     s = Table(title="figures and targets",
               caption=("--quick: shorter runs, one try each above 1,024 agents, so noisier; the "

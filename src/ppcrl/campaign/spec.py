@@ -36,12 +36,12 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ppcrl.core.kinds import ControllerKind
 from ppcrl.errors import ScenarioError
 from ppcrl.scenario.load import format_validation_error
 
 Distribution = Literal["uniform", "loguniform", "normal", "integers", "choice"]
 Design = Literal["product", "one-at-a-time"]
-ControllerKind = Literal["ppc-rl", "no-rl", "no-ppc", "literal"]
 Scalar = bool | int | float | str
 Value = Scalar | list[Scalar] | list[list[Scalar]]
 

@@ -1,113 +1,161 @@
-"""Row indices of the batched parameter, state and accumulator arrays.
+"""Row indices of the batched parameter, state, accumulator and log arrays.
 
 Arrays are structure-of-arrays: row = quantity, column = agent (or run), so the engine's
-inner loop walks contiguous memory. Numba treats these module constants as compile-time
-constants. `ppcrl.engine.batch` fills the rows; `ppcrl.core.kernel` reads them.
+inner loops walk contiguous memory. Every index below is handed out by a `Rows` builder
+from a field's name and width, in order, so no index is written by hand; Numba treats
+the resulting module constants as compile-time constants. `ppcrl.engine.batch` fills the
+rows; `ppcrl.core.record` copies them into the per-agent records the step reads.
 """
 
-# Controller variants (per agent, IP[KIND]).
-PPC_RL, NO_RL, NO_PPC, LITERAL = 0, 1, 2, 3
-KINDS = {"ppc-rl": PPC_RL, "no-rl": NO_RL, "no-ppc": NO_PPC, "literal": LITERAL}
+from ppcrl.core.kinds import KINDS, LITERAL, NO_PPC, NO_RL, PPC_RL
+
+__all__ = ["KINDS", "LITERAL", "NO_PPC", "NO_RL", "PPC_RL", "Rows"]
+
+
+class Rows:
+    """Consecutive rows handed out by name: `X = rows("x")`, `OFF = rows("offset", 3)`.
+
+    `names` lists one name per row: a field of width 3 gets the suffixes _x, _y, _z, wider
+    ones _0, _1, …, unless `each` names every row; `size` is the rows handed out so far.
+    """
+
+    def __init__(self) -> None:
+        self.names: list[str] = []
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    def __call__(self, name: str, width: int = 1, each: tuple[str, ...] = ()) -> int:
+        first = self.size
+        if each:
+            if len(each) != width:
+                raise ValueError(f"{name}: {width} rows, {len(each)} names")
+            self.names.extend(each)
+        elif width == 1:
+            self.names.append(name)
+        else:
+            ends = ("_x", "_y", "_z") if width == 3 else tuple(f"_{j}" for j in range(width))
+            self.names.extend(name + s for s in ends)
+        return first
+
 
 # ---- per-agent float parameters P (NP, N) ----
-OFF = 0  # desired offset from the leader p_ir, 3 rows (m)
-MU0 = 3  # funnel μ₀ per axis, 3 rows (m)
-MU_INF = 6  # funnel μ∞ (m)
-RHO = 7  # funnel rate ρ (1/s)
-ETA = 8  # true autopilot rates η + Δη (v, ψ, θ), 3 rows (1/s)
-ETA_NOM = 11  # nominal rates known to the controller, 3 rows (1/s)
-GAIN_C = 14  # c
-GAIN_A = 15  # a
-GAIN_B = 16  # b
-K_C = 17  # critic gain k_c
-K_A = 18  # actor gain k_a
-K_V = 19  # speed overdrive k_v
-V_MIN = 20  # envelope speed limits (m/s)
-V_MAX = 21
-PITCH_MAX = 22  # envelope pitch limit (rad)
-ALONG_MIN = 23  # along-track speed ratio limits of the correction (× v_r)
-ALONG_MAX = 24
-CROSS = 25  # cross-track correction limit (× v_r)
-VERT = 26  # vertical correction limit (× v_r)
-CMD_V_MIN = 27  # actuator command saturation (m/s)
-CMD_V_MAX = 28
-CMD_PITCH_MAX = 29  # (rad)
-RATE_V = 30  # command rate limits: m/s², rad/s, rad/s (inf = off)
-RATE_PSI = 31
-RATE_TH = 32
-NOISE_SD = 33  # position noise σ (m)
-BIAS = 34  # position bias, 3 rows (m)
-DRIFT_SD = 37  # drift stationary σ (m)
-DRIFT_TAU = 38  # drift correlation time (s)
-LOSS_P = 39  # leader packet loss probability
-LOST_AT = 40  # time the follower is lost (s; inf = never)
-DIST = 41  # disturbance l(t): constant (3), then amplitude, frequency (Hz), phase (rad), 9 each
-DIST_C = DIST
-DIST_A = DIST + 3
-DIST_F = DIST + 12
-DIST_PH = DIST + 21
-NP = DIST + 30
+_p = Rows()
+OFF = _p("offset", 3)  # desired offset from the leader p_ir (m)
+MU0 = _p("mu0", 3)  # funnel μ₀ per axis (m)
+MU_INF = _p("mu_inf")  # funnel μ∞ (m)
+RHO = _p("rho")  # funnel rate ρ (1/s)
+ETA = _p("eta", 3)  # true autopilot rates η + Δη (v, ψ, θ) (1/s)
+ETA_NOM = _p("eta_nominal", 3)  # nominal rates known to the controller (1/s)
+GAIN_C = _p("c")
+GAIN_A = _p("a")
+GAIN_B = _p("b")
+K_C = _p("k_c")  # critic gain
+K_A = _p("k_a")  # actor gain
+K_V = _p("k_v")  # speed overdrive
+V_MIN = _p("speed_min")  # envelope speed limits (m/s)
+V_MAX = _p("speed_max")
+PITCH_MAX = _p("pitch_max")  # envelope pitch limit (rad)
+ALONG_MIN = _p("along_min")  # along-track speed ratio limits of the correction (× v_r)
+ALONG_MAX = _p("along_max")
+CROSS = _p("cross")  # cross-track correction limit (× v_r)
+VERT = _p("vertical")  # vertical correction limit (× v_r)
+CMD_V_MIN = _p("cmd_speed_min")  # actuator command saturation (m/s)
+CMD_V_MAX = _p("cmd_speed_max")
+CMD_PITCH_MAX = _p("cmd_pitch_max")  # (rad)
+RATE_V = _p("rate_speed")  # command rate limits: m/s², rad/s, rad/s (inf = off)
+RATE_PSI = _p("rate_course")
+RATE_TH = _p("rate_pitch")
+NOISE_SD = _p("noise_sigma")  # position noise σ (m)
+BIAS = _p("bias", 3)  # position bias (m)
+DRIFT_SD = _p("drift_sigma")  # drift stationary σ (m)
+DRIFT_TAU = _p("drift_tau")  # drift correlation time (s)
+LOSS_P = _p("loss_probability")  # leader packet loss probability
+LOST_AT = _p("lost_at")  # time the follower is lost (s; inf = never)
+# disturbance l(t): constant (3), then amplitude, frequency (Hz), phase (rad), 9 each
+DIST = DIST_C = _p("dist_constant", 3)
+DIST_A = _p("dist_amplitude", 9)
+DIST_F = _p("dist_frequency", 9)
+DIST_PH = _p("dist_phase", 9)
+NP = _p.size
 
 # ---- per-agent int parameters IP (NI, N) ----
-RUN = 0  # run (column of the run arrays) this agent belongs to
-KIND = 1  # controller variant
-KEY = 2  # random key
-MEAS_DELAY = 3  # position measurement delay (steps)
-LEAD_DELAY = 4  # leader-state communication delay (steps)
-DIST_ON = 5  # 1 if l(t) is not identically zero
-MEAS_ON = 6  # 1 if any measurement fault is active
-EXTRAP = 7  # 1: extrapolate a held leader packet by its velocity
-NI = 8
+_i = Rows()
+RUN = _i("run")  # run (column of the run arrays) this agent belongs to
+KIND = _i("kind")  # controller variant
+KEY = _i("key")  # random key
+MEAS_DELAY = _i("meas_delay")  # position measurement delay (steps)
+LEAD_DELAY = _i("lead_delay")  # leader-state communication delay (steps)
+DIST_ON = _i("dist_on")  # 1 if l(t) is not identically zero
+MEAS_ON = _i("meas_on")  # 1 if any measurement fault is active
+EXTRAP = _i("extrapolate")  # 1: extrapolate a held leader packet by its velocity
+NI = _i.size
 
 # ---- per-run float parameters RP (NRP, R) ----
-LEAD0 = 0  # leader initial state (x, y, z, v, ψ, θ), 6 rows
-LEAD_KV = 6  # leader speed-hold rate (1/s)
-LEAD_KTH = 7  # leader pitch-hold rate (1/s)
-WIND = 8  # constant wind, 3 rows (m/s)
-GUST_A = 11  # sinusoidal gust amplitude, 3 rows (m/s)
-GUST_F = 14  # sinusoidal gust frequency (Hz)
-TURB_SD = 15  # filtered-noise (Dryden-style, first order) gust σ, 3 rows (m/s)
-TURB_TAU = 18  # its correlation time (s)
-NRP = 19
+_rp = Rows()
+LEAD0 = _rp("leader0", 6)  # leader initial state (x, y, z, v, ψ, θ)
+LEAD_KV = _rp("leader_kv")  # leader speed-hold rate (1/s)
+LEAD_KTH = _rp("leader_kth")  # leader pitch-hold rate (1/s)
+WIND = _rp("wind", 3)  # constant wind (m/s)
+GUST_A = _rp("gust_amplitude", 3)  # sinusoidal gust amplitude (m/s)
+GUST_F = _rp("gust_frequency")  # sinusoidal gust frequency (Hz)
+TURB_SD = _rp("turbulence_sigma", 3)  # first-order filtered-noise gust σ (m/s)
+TURB_TAU = _rp("turbulence_tau")  # its correlation time (s)
+NRP = _rp.size
 
 # ---- per-run int parameters RIP (NRI, R) ----
-R_KEY = 0
-R_NSEG = 1
-R_FIRST = 2  # first agent column of the run
-R_COUNT = 3  # number of followers in the run
-NRI = 4
+_ri = Rows()
+R_KEY = _ri("key")
+R_NSEG = _ri("segments")
+R_FIRST = _ri("first")  # first agent column of the run
+R_COUNT = _ri("count")  # number of followers in the run
+NRI = _ri.size
 
 # ---- leader segments SEG (S, 4, R): start time (s), speed (m/s), course rate (rad/s), pitch (rad)
-SEG_START, SEG_SPEED, SEG_RATE, SEG_PITCH = 0, 1, 2, 3
+_sg = Rows()
+SEG_START = _sg("start")
+SEG_SPEED = _sg("speed")
+SEG_RATE = _sg("course_rate")
+SEG_PITCH = _sg("pitch")
 
 # ---- per-agent accumulators ACC (NACC, N), over samples k = 0..n ----
-A_W2 = 0  # Σ over axes and samples of ω² (m²), true error
-A_WABS = 1  # Σ |ω| (m)
-A_E2 = 2  # Σ e² (transformed error, true)
-A_EABS = 3
-A_Q2 = 4  # Σ (ω/ζ)²
-A_QABS = 5
-A_STEADY = 6  # the same six sums over the steady window (t ≥ steady_from), rows 6..11
-A_MAX_RATIO = 12  # max over axes and samples of |ω|/ζ (true)
-A_VIOL = 13  # samples with any |ω_k|/ζ_k ≥ 1
-A_ENERGY = 14  # ∫ UᵀU dt (m²/s), U = commanded velocity minus leader velocity
-A_LAST_BAD = 15  # last sample index with any |ω_k| > μ∞ (−1 if none)
-A_N = 16  # samples counted
-A_N_STEADY = 17  # samples in the steady window
-A_MAX_RATIO_MEAS = 18  # max ratio of the error the controller saw
-A_LOST_T = 19  # time the agent was lost (inf if never)
-A_COST = 20  # ∫ V dt, V = eᵀe + UᵀU
-NACC = 21
+_a = Rows()
+A_W2 = _a("w2")  # Σ over axes and samples of ω² (m²), true error
+A_WABS = _a("wabs")  # Σ |ω| (m)
+A_E2 = _a("e2")  # Σ e² (transformed error, true)
+A_EABS = _a("eabs")
+A_Q2 = _a("q2")  # Σ (ω/ζ)²
+A_QABS = _a("qabs")
+A_STEADY = _a("steady", 6)  # the same six sums over the steady window (t ≥ steady_from)
+A_MAX_RATIO = _a("max_ratio")  # max over axes and samples of |ω|/ζ (true)
+A_VIOL = _a("violations")  # samples with any |ω_k|/ζ_k ≥ 1
+A_ENERGY = _a("energy")  # ∫ UᵀU dt (m²/s), U = commanded velocity minus leader velocity
+A_LAST_BAD = _a("last_bad")  # last sample index with any |ω_k| > μ∞ (−1 if none)
+A_N = _a("n")  # samples counted
+A_N_STEADY = _a("n_steady")  # samples in the steady window
+A_MAX_RATIO_MEAS = _a("max_ratio_measured")  # max ratio of the error the controller saw
+A_LOST_T = _a("lost_time")  # time the agent was lost (inf if never)
+A_COST = _a("cost")  # ∫ V dt, V = eᵀe + UᵀU
+NACC = _a.size
 
 # ---- per-run accumulators RACC (NRACC, R) ----
-R_SEP_MIN = 0  # minimum pairwise separation (m)
-R_DIV_STEP = 1  # step at which the run turned non-finite (−1 if never)
-NRACC = 2
+_ra = Rows()
+R_SEP_MIN = _ra("separation_min")  # minimum pairwise separation (m)
+R_DIV_STEP = _ra("diverged_step")  # step at which the run turned non-finite (−1 if never)
+NRACC = _ra.size
 
-# ---- logged per-agent variables (LOG rows), L = number of RBF nodes ----
-LOG_NAMES_FIXED = (
-    "x", "y", "z", "v", "psi", "theta", "v_cmd", "psi_cmd", "theta_cmd",
-    "omega_x", "omega_y", "omega_z", "zeta_x", "zeta_y", "zeta_z",
-    "e_x", "e_y", "e_z", "psi_hat", "actor_norm", "critic_norm", "cost_V", "actor_out_norm",
-)  # fmt: skip
-NLOG_FIXED = len(LOG_NAMES_FIXED)
+# ---- logged per-agent variables (LOG rows), then 2 L node means (L = RBF nodes) ----
+_lg = Rows()
+LOG_STATE = _lg("state", 6, ("x", "y", "z", "v", "psi", "theta"))
+LOG_CMD = _lg("cmd", 3, ("v_cmd", "psi_cmd", "theta_cmd"))
+LOG_OMEGA = _lg("omega", 3)  # true position error (m)
+LOG_ZETA = _lg("zeta", 3)  # funnel (m)
+LOG_E = _lg("e", 3)  # transformed error the controller used
+LOG_PSI_HAT = _lg("psi_hat")
+LOG_ACTOR_NORM = _lg("actor_norm")
+LOG_CRITIC_NORM = _lg("critic_norm")
+LOG_COST = _lg("cost_V")
+LOG_ACTOR_OUT = _lg("actor_out_norm")
+LOG_NAMES_FIXED = tuple(_lg.names)
+NLOG_FIXED = _lg.size

@@ -1,6 +1,6 @@
-"""Run by the tile kernel on a cold cache: compile some lane loops into Numba's cache.
+"""Run by the tile driver on a cold cache: compile some lane loops into Numba's cache.
 
-    python -m ppcrl.core.precompile NODES LANES NAME ...
+    python -m ppcrl.core.precompile NODES LANES FAULTS LITERAL NAME ...
 
 It runs while the process that started it compiles the rest, and writes the same cache
 entries that process would (same functions, same signatures, same NUMBA_CACHE_DIR), which
@@ -13,12 +13,12 @@ import sys
 
 
 def main(argv: list[str]) -> int:
-    from ppcrl.core.tile import compile_lanes
+    from ppcrl.core.variants import compile_lanes
 
-    nodes, lanes = int(argv[0]), int(argv[1])
-    for name in argv[2:]:
+    key = (int(argv[0]), int(argv[1]), bool(int(argv[2])), bool(int(argv[3])))
+    for name in argv[4:]:
         print("start", name, flush=True)
-        compile_lanes(nodes, lanes, (name,))
+        compile_lanes(key, (name,))
         print("done", name, flush=True)
     return 0
 

@@ -15,16 +15,13 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ppcrl.core import layout as L
-from ppcrl.core.kernel import kernel_for, run_groups
 from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
-from ppcrl.core.tile import available_cores, tiles_for
+from ppcrl.core.variants import available_cores, tiles_for
 from ppcrl.engine.batch import Batch
 from ppcrl.engine.padding import is_padded, padded
 
 SEP_EXACT_MAX = 64
-#: shortest chunk (steps) worth the tile kernel's copy of a group in and out of its buffers
-TILE_MIN_CHUNK = 16
 PARALLEL_MIN_AGENTS = 64
 #: agents per run group (the unit of cache blocking and of parallel work)
 GROUP_AGENTS = 256
@@ -39,8 +36,6 @@ class RawOutput:
     log: np.ndarray | None
     leader_log: np.ndarray | None
     wall_time_s: float
-    #: share of the (group, chunk) pieces of work the vectorized tile kernel did whole
-    tile_share: float = 0.0
 
 
 def n_log_samples(steps: int, log_every: int) -> int:
@@ -97,38 +92,36 @@ def has_faults(batch: Batch) -> bool:
                 or (RP[L.GUST_A:L.GUST_A + 3] != 0.0).any() or (RP[L.TURB_TAU] > 0.0).any())
 
 
-def choose_kernel(batch: Batch):  # type: ignore[no-untyped-def]
-    """The compiled kernel variant the batch needs (fault code and the literal law only if used).
-
-    Every variant computes the same bits for a batch it accepts.
-    """
-    literal = bool((batch.params[1][L.KIND] == L.LITERAL).any())
-    return kernel_for(has_faults(batch), literal)
-
-
-def tiles_apply(batch: Batch) -> bool:
-    """Whether the vectorized tile kernel advances the batch: no faults, no literal law."""
-    return not has_faults(batch) and not bool((batch.params[1][L.KIND] == L.LITERAL).any())
-
-
 def tile_lanes(batch: Batch) -> int:
     """Lanes per tile for the batch: T, or one vector's worth for batches smaller than T."""
     return TILE_LANES if batch.n_agents >= TILE_LANES else TILE_LANES_SMALL
 
 
-def _advance(kernel, tiles: int, args: tuple, groups: np.ndarray) -> int:  # type: ignore[no-untyped-def]
-    """Advance `groups` over the chunk in args: by the tile kernel with `tiles` lanes per
-    tile where it applies (0: nowhere), the rest (refused groups, and each group from the
-    step after a run diverged) by `kernel`. Returns how many groups the tile kernel
-    advanced over the whole chunk."""
-    if not tiles:
-        kernel(*args, groups)
-        return 0
-    resume = tiles_for(args[8][5].shape[0], tiles)(*args, groups)
-    k1 = args[1]
-    for g in np.flatnonzero(resume < k1):
-        kernel(int(resume[g]), *args[1:], groups[g:g + 2])
-    return int((resume == k1).sum())
+def choose_kernel(batch: Batch, lanes: int | None = None):  # type: ignore[no-untyped-def]
+    """The compiled variant the batch needs: its node count, lanes per tile (`tile_lanes`
+    unless given), the fault pre-step and the literal law only if used. Every variant
+    computes the same bits for a batch it can run."""
+    lanes = lanes or tile_lanes(batch)
+    literal = bool((batch.params[1][L.KIND] == L.LITERAL).any())
+    return tiles_for(batch.params[5].shape[0], lanes, has_faults(batch), literal)
+
+
+def run_groups(first: np.ndarray, count: np.ndarray, target: int) -> np.ndarray:
+    """Boundaries [g0, g1) of groups of consecutive runs holding about `target` agents each.
+
+    Runs are independent, so the kernel advances each group over a whole chunk of steps
+    while its state stays in cache, and groups run in parallel. The grouping never changes
+    any result: it only orders independent work.
+    """
+    bounds = [0]
+    acc = 0
+    for r in range(count.shape[0]):
+        acc += int(count[r])
+        if acc >= target and r + 1 < count.shape[0]:
+            bounds.append(r + 1)
+            acc = 0
+    bounds.append(int(count.shape[0]))
+    return np.array(bounds, dtype=np.int64)
 
 
 def worker_count(n_agents: int, parallel: bool | None = None) -> int:
@@ -157,13 +150,12 @@ def _split(groups: np.ndarray, RIP: np.ndarray, parts: int) -> list[np.ndarray]:
 
 def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
               parallel: bool | None = None, progress=None,  # type: ignore[no-untyped-def]
-              use_tiles: bool = True) -> RawOutput:
+              lanes: int | None = None) -> RawOutput:
     """Advance a freshly built batch over its whole horizon (the batch's state is updated).
 
     parallel: None picks threads for large batches, True/False forces them on/off; results
     are the same bits either way. progress: optional callable(steps_done, steps_total)
-    called between chunks. use_tiles: False keeps the vectorized tile kernel out (the
-    general kernel alone; same bits, slower).
+    called between chunks. lanes: lanes per tile (default `tile_lanes`; same bits).
     """
     n, dt = batch.steps, batch.dt
     pad_batch(batch)
@@ -178,22 +170,15 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
     max_m = int(RIP[L.R_COUNT].max())
     exact = max_m <= SEP_EXACT_MAX
     steady_from = int(np.ceil((1.0 - batch.runs[0].scenario.sim.steady_fraction) * n))
-    kernel = choose_kernel(batch)
+    lanes = lanes or tile_lanes(batch)
+    kernel = choose_kernel(batch, lanes)
     chunk = separation_every if not exact else max(1, min(n + 1, 500))
-    # large formations check separation between chunks: short chunks stay on the general
-    # kernel, which needs no copy in and out
-    use = use_tiles and tiles_apply(batch) and chunk >= min(TILE_MIN_CHUNK, n + 1)
-    tiles = tile_lanes(batch) if use else 0
     workers = worker_count(batch.n_agents, parallel)
-    target = max(1, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
-    if tiles:
-        target = max(tiles, target)  # full tiles before parallel pieces
+    target = max(lanes, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
     groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
     pieces = _split(groups, RIP, 4 * workers if workers > 1 else 1)
     pool = ThreadPoolExecutor(workers) if len(pieces) > 1 else None
     t0 = time.perf_counter()
-    tiled = 0
-    pieces_done = 0
     try:
         k = 0
         while k <= n:
@@ -203,12 +188,11 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
             args = (k, k1, n, dt, steady_from, log_every, separation_every, exact,
                     batch.params, batch.state, batch.acc, (log, llog))
             if pool is None:
-                tiled += _advance(kernel, tiles, args, groups)
+                kernel(*args, groups)
             else:
-                # the kernels release the GIL; pieces hold disjoint runs, so threads never
+                # the kernel releases the GIL; pieces hold disjoint runs, so threads never
                 # touch the same run or agent and the result does not depend on them
-                tiled += sum(pool.map(lambda g, a=args: _advance(kernel, tiles, a, g), pieces))
-            pieces_done += groups.shape[0] - 1
+                list(pool.map(lambda g, a=args: kernel(*a, g), pieces))
             k = k1
             if progress is not None:
                 progress(min(k, n), n)
@@ -217,5 +201,4 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
             pool.shutdown()
     wall = time.perf_counter() - t0
     return RawOutput(batch=batch, log_every=log_every, log=log if n_log else None,
-                     leader_log=llog if n_log else None, wall_time_s=wall,
-                     tile_share=tiled / pieces_done if pieces_done else 0.0)
+                     leader_log=llog if n_log else None, wall_time_s=wall)

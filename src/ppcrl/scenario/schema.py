@@ -8,6 +8,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ppcrl.core.kinds import ControllerKind
+
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 NonNegVec3 = Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=3, max_length=3)]
 PosVec3 = Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=3, max_length=3)]
@@ -102,7 +104,6 @@ class Rbf(Strict):
         return self
 
 
-ControllerKind = Literal["ppc-rl", "no-rl", "no-ppc", "literal"]
 
 
 class Controller(Strict):

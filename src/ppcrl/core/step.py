@@ -1,0 +1,520 @@
+"""One agent's closed-loop step, written once, on its record (`ppcrl.core.record`).
+
+A step of follower i at sample k (t = k dt) is, in order:
+
+1. `measure` (only when the batch has faults): the leader packet (link delay and loss,
+   optional extrapolation), the measured position (bias, drift, noise, delay) and the
+   disturbance d(t) = wind + l(t) at t, t + dt/2 and t + dt. Without faults the driver
+   fills the same rows with the leader's true state and the wind.
+2. `control`: funnel (7), transformed error (8), RBF basis, the law — the position-error
+   law of kinds ppc-rl / no-rl / no-ppc or the literal law (22) — actuator limits, U, the
+   cost V and the metrics of sample k on the true error.
+3. the driver logs sample k (`log_sample`) if it is due; at k = n the step ends here.
+4. `learn`: energy and cost integrals, adaptive law (28), learning laws (21), (23) for the
+   φ held over the step; `plant_step`: the first-order plant (1)–(2) by RK4 with the
+   command held, and the finiteness probe of the new state.
+
+Every function reads and writes the record at `buf[p + ROW*s]` (s the row stride: the
+tile's lane count, or 1), calls the core's scalar functions in a fixed order and is
+inlined into its driver's loop, so every driver computes the same bits. `nn` (RBF nodes),
+`faults` and `literal` are compile-time constants of the driver that inlines them.
+"""
+
+import math
+
+from ppcrl.core import layout as L
+from ppcrl.core.actor_critic import _learn_delta, adaptive_step, learn_factors
+from ppcrl.core.controller import (
+    correction,
+    leader_velocity,
+    limits_scalar,
+    velocity_command,
+    velocity_error_sq,
+)
+from ppcrl.core.disturbance import additive
+from ppcrl.core.frame import wrap
+from ppcrl.core.funnel import transform
+from ppcrl.core.jit import jit_internal
+from ppcrl.core.libm import exp, sincos
+from ppcrl.core.plant import follower_rk4
+from ppcrl.core.rbf import node3
+from ppcrl.core.record import (
+    A2,
+    ACC,
+    AMAX,
+    AMIN,
+    CH,
+    CPMAX,
+    CRS,
+    CVMAX,
+    CVMIN,
+    D0,
+    DECAY,
+    DRIVE,
+    ETA,
+    ETA_NOM,
+    FIN,
+    GB,
+    GC,
+    IA2,
+    KA,
+    KC,
+    KVE,
+    LEAD,
+    LVX,
+    LVY,
+    LVZ,
+    MEAS,
+    MU0,
+    MU_INF,
+    N_ACTOR,
+    N_CENTRE,
+    N_CRITIC,
+    N_GAIN,
+    N_PHI,
+    NB,
+    NODES,
+    OFF,
+    PC,
+    PH,
+    PMAX,
+    PPC,
+    PSI,
+    RHO,
+    RL,
+    RPSI,
+    RTH,
+    RV,
+    SH,
+    SS,
+    TC,
+    TH,
+    TRUE_LEAD,
+    UU,
+    VC,
+    VCOST,
+    VMAX,
+    VMIN,
+    VRT,
+    ZE,
+    E,
+    O,
+    V,
+    W,
+    X,
+    Y,
+    Z,
+)
+from ppcrl.core.rng import normal, uniform
+from ppcrl.core.sample import error_terms
+
+
+@jit_internal
+def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):  # type: ignore[no-untyped-def]
+    """Step 1 with faults: leader packet, measured position and disturbance of agent i
+    (column of the batch arrays) of run r into its record.
+
+    PKT (7, N) holds each agent's last received packet and its time, DRIFT (3, N) the
+    drift state, MH (D, 3, N) the measurement history, LH (D, 6, R) the leader history
+    (sample k already written), RW (9, R) the run's wind at t, t + dt/2, t + dt.
+    """
+    key = IP[L.KEY, i]
+    dl = IP[L.LEAD_DELAY, i]
+    ks = k - dl if k >= dl else 0
+    received = True
+    if P[L.LOSS_P, i] > 0.0 and k > 0:
+        received = uniform(key, k, 1) >= P[L.LOSS_P, i]
+    if received:
+        Dl = LH.shape[0]
+        for c in range(6):
+            PKT[c, i] = LH[ks % Dl, c, r]
+        PKT[6, i] = ks * dt
+    l0 = PKT[0, i]
+    l1 = PKT[1, i]
+    l2 = PKT[2, i]
+    l3 = PKT[3, i]
+    l4 = PKT[4, i]
+    l5 = PKT[5, i]
+    if IP[L.EXTRAP, i] == 1:
+        age = t - PKT[6, i]
+        sth, cth = sincos(l5)
+        spsi, cpsi = sincos(l4)
+        l0 += age * l3 * cth * cpsi
+        l1 += age * l3 * cth * spsi
+        l2 += age * l3 * sth
+    buf[p + LEAD * s] = l0
+    buf[p + (LEAD + 1) * s] = l1
+    buf[p + (LEAD + 2) * s] = l2
+    buf[p + (LEAD + 3) * s] = l3
+    buf[p + (LEAD + 4) * s] = l4
+    buf[p + (LEAD + 5) * s] = l5
+    lvx, lvy, lvz = leader_velocity(l3, l4, l5)
+    sh, ch = sincos(l4)
+    buf[p + LVX * s] = lvx
+    buf[p + LVY * s] = lvy
+    buf[p + LVZ * s] = lvz
+    buf[p + CH * s] = ch
+    buf[p + SH * s] = sh
+    # measurement of own position
+    mx = buf[p + X * s]
+    my = buf[p + Y * s]
+    mz = buf[p + Z * s]
+    if IP[L.MEAS_ON, i] == 1:
+        if P[L.DRIFT_SD, i] > 0.0:
+            dec = exp(-dt / P[L.DRIFT_TAU, i])
+            sd = P[L.DRIFT_SD, i] * math.sqrt(1.0 - dec * dec)
+            for ax in range(3):
+                DRIFT[ax, i] = DRIFT[ax, i] * dec + sd * normal(key, k, 10 + ax)
+        sig = P[L.NOISE_SD, i]
+        mx = mx + P[L.BIAS, i] + DRIFT[0, i]
+        my = my + P[L.BIAS + 1, i] + DRIFT[1, i]
+        mz = mz + P[L.BIAS + 2, i] + DRIFT[2, i]
+        if sig > 0.0:
+            mx += sig * normal(key, k, 20)
+            my += sig * normal(key, k, 21)
+            mz += sig * normal(key, k, 22)
+        dm = IP[L.MEAS_DELAY, i]
+        if dm > 0:
+            Dm = MH.shape[0]
+            MH[k % Dm, 0, i] = mx
+            MH[k % Dm, 1, i] = my
+            MH[k % Dm, 2, i] = mz
+            km = (k - dm if k >= dm else 0) % Dm
+            mx = MH[km, 0, i]
+            my = MH[km, 1, i]
+            mz = MH[km, 2, i]
+    buf[p + MEAS * s] = mx
+    buf[p + (MEAS + 1) * s] = my
+    buf[p + (MEAS + 2) * s] = mz
+    # disturbance: the run's wind plus this follower's l(t)
+    for c in range(9):
+        buf[p + (D0 + c) * s] = RW[c, r]
+    if IP[L.DIST_ON, i] == 1:
+        for h in range(3):
+            q0, q1, q2 = additive(P, i, t + 0.5 * dt * h)
+            buf[p + (D0 + 3 * h) * s] += q0
+            buf[p + (D0 + 3 * h + 1) * s] += q1
+            buf[p + (D0 + 3 * h + 2) * s] += q2
+
+
+@jit_internal
+def _literal_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2):  # type: ignore[no-untyped-def]
+    """Law (22) as printed on ξ = [ω; Δφ] with the leader feed-forward (kind literal), the
+    basis on the 6-vector e with centres [c_j, c_j]. Fills φ and returns
+    (v*, ψ*, θ*, s, Ψ̂ drive, e_x, e_y, e_z, (χ̂_aᵀφ)_x, _y, _z)."""
+    c = buf[p + GC * s]
+    a2 = buf[p + A2 * s]
+    l3 = buf[p + (LEAD + 3) * s]
+    l4 = buf[p + (LEAD + 4) * s]
+    l5 = buf[p + (LEAD + 5) * s]
+    e0, _, _ = transform(w0, z0)
+    e1, _, _ = transform(w1, z1)
+    e2, _, _ = transform(w2, z2)
+    e3, nu30, _ = transform(buf[p + V * s] - l3, z0)
+    e4, nu31, _ = transform(wrap(buf[p + PSI * s] - l4), z1)
+    e5, nu32, _ = transform(buf[p + TH * s] - l5, z2)
+    ss = 0.0
+    for j in range(nn):
+        q = p + (NODES + NB * j) * s
+        c0 = buf[q + (N_CENTRE) * s]
+        c1 = buf[q + (N_CENTRE + 1) * s]
+        c2 = buf[q + (N_CENTRE + 2) * s]
+        d2 = 0.0
+        dk = e0 - c0
+        d2 += dk * dk
+        dk = e1 - c1
+        d2 += dk * dk
+        dk = e2 - c2
+        d2 += dk * dk
+        dk = e3 - c0
+        d2 += dk * dk
+        dk = e4 - c1
+        d2 += dk * dk
+        dk = e5 - c2
+        d2 += dk * dk
+        f = exp(d2 * buf[q + N_GAIN * s])
+        buf[q + N_PHI * s] = f
+        ss += f * f
+    ee = 0.0
+    ee += e0 * e0
+    ee += e1 * e1
+    ee += e2 * e2
+    ee += e3 * e3
+    ee += e4 * e4
+    ee += e5 * e5
+    gain = buf[p + PH * s] * ss / a2
+    o0 = 0.0
+    o1 = 0.0
+    o2 = 0.0
+    for j in range(nn):
+        q = p + (NODES + NB * j) * s
+        f = buf[q + N_PHI * s]
+        o0 += buf[q + N_ACTOR * s] * f
+        o1 += buf[q + (N_ACTOR + 1) * s] * f
+        o2 += buf[q + (N_ACTOR + 2) * s] * f
+    u0 = -buf[p + ETA_NOM * s] * nu30 * (c * e3 + e3 * gain + 0.5 * o0)
+    u1 = -buf[p + (ETA_NOM + 1) * s] * nu31 * (c * e4 + e4 * gain + 0.5 * o1)
+    u2 = -buf[p + (ETA_NOM + 2) * s] * nu32 * (c * e5 + e5 * gain + 0.5 * o2)
+    v_cmd = min(max(l3 + u0, buf[p + VMIN * s]), buf[p + VMAX * s])
+    pmax = buf[p + PMAX * s]
+    th_cmd = min(max(l5 + u2, -pmax), pmax)
+    return v_cmd, l4 + u1, th_cmd, ss, ee * ss / a2, e0, e1, e2, o0, o1, o2
+
+
+@jit_internal
+def _position_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):  # type: ignore[no-untyped-def]
+    """The working design of (22) (kinds ppc-rl, no-rl, no-ppc; `ppcrl.core.controller`):
+    U_p = −ν ⊙ (c e + e Ψ̂ ‖φ‖²/(2a²) + ½ χ̂_aᵀφ) + ω ζ̇/ζ, saturated in the leader's frame
+    and turned into (v*, ψ*, θ*). Fills φ and returns (v*, ψ*, θ*, s, Ψ̂ drive,
+    e_x, e_y, e_z, (χ̂_aᵀφ)_x, _y, _z, et_x, et_y, et_z), et the transform of ω."""
+    ppc = buf[p + PPC * s] != 0.0
+    et0, nu0, _ = transform(w0, z0)
+    et1, nu1, _ = transform(w1, z1)
+    et2, nu2, _ = transform(w2, z2)
+    e0 = et0 if ppc else w0
+    e1 = et1 if ppc else w1
+    e2 = et2 if ppc else w2
+    nu0 = nu0 if ppc else 1.0
+    nu1 = nu1 if ppc else 1.0
+    nu2 = nu2 if ppc else 1.0
+    ss = 0.0
+    o0 = 0.0
+    o1 = 0.0
+    o2 = 0.0
+    for j in range(nn):
+        q = p + (NODES + NB * j) * s
+        f = node3(e0, e1, e2, buf[q + N_CENTRE * s], buf[q + (N_CENTRE + 1) * s],
+                  buf[q + (N_CENTRE + 2) * s], buf[q + N_GAIN * s])
+        buf[q + N_PHI * s] = f
+        ss += f * f
+        o0 += buf[q + N_ACTOR * s] * f
+        o1 += buf[q + (N_ACTOR + 1) * s] * f
+        o2 += buf[q + (N_ACTOR + 2) * s] * f
+    ee = e0 * e0 + e1 * e1 + e2 * e2
+    sa = ss * buf[p + IA2 * s]
+    gain = buf[p + GC * s] + buf[p + PH * s] * sa
+    rl = buf[p + RL * s] != 0.0
+    o0 = o0 if rl else 0.0
+    o1 = o1 if rl else 0.0
+    o2 = o2 if rl else 0.0
+    ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
+    uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
+    uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
+    v_cmd, psi_cmd, th_cmd = velocity_command(
+        ux, uy, uz, buf[p + LVX * s], buf[p + LVY * s], buf[p + LVZ * s], buf[p + CH * s],
+        buf[p + SH * s], buf[p + (LEAD + 3) * s], buf[p + V * s], buf[p + PSI * s],
+        buf[p + AMIN * s], buf[p + AMAX * s], buf[p + CRS * s], buf[p + VRT * s],
+        buf[p + VMIN * s], buf[p + VMAX * s], buf[p + PMAX * s], buf[p + KVE * s])
+    return (v_cmd, psi_cmd, th_cmd, ss, ee * sa, e0, e1, e2, o0, o1, o2, et0, et1, et2)
+
+
+@jit_internal
+def control(buf, p, s, t, kf, rate_limited, steady, dt, nn, faults, literal):  # type: ignore[no-untyped-def]
+    """Step 2: funnel, law, actuator limits, U, V and the metrics of sample kf (float k).
+
+    faults: the controller's inputs are the measured position (rows MEAS) and the packet,
+    and the metrics use the true error (rows X…, TRUE_LEAD); without, they are the same.
+    """
+    rho = buf[p + RHO * s]
+    mu_inf = buf[p + MU_INF * s]
+    ex = exp(-rho * t)
+    if faults:
+        mx = buf[p + MEAS * s]
+        my = buf[p + (MEAS + 1) * s]
+        mz = buf[p + (MEAS + 2) * s]
+    else:
+        mx = buf[p + X * s]
+        my = buf[p + Y * s]
+        mz = buf[p + Z * s]
+    w0 = mx - buf[p + LEAD * s] - buf[p + OFF * s]
+    w1 = my - buf[p + (LEAD + 1) * s] - buf[p + (OFF + 1) * s]
+    w2 = mz - buf[p + (LEAD + 2) * s] - buf[p + (OFF + 2) * s]
+    # funnel (7) per axis
+    dmu = (buf[p + MU0 * s] - mu_inf) * ex
+    z0 = dmu + mu_inf
+    zd0 = -rho * dmu
+    dmu = (buf[p + (MU0 + 1) * s] - mu_inf) * ex
+    z1 = dmu + mu_inf
+    zd1 = -rho * dmu
+    dmu = (buf[p + (MU0 + 2) * s] - mu_inf) * ex
+    z2 = dmu + mu_inf
+    zd2 = -rho * dmu
+    if literal:
+        v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2 = _literal_law(
+            buf, p, s, nn, w0, w1, w2, z0, z1, z2)
+        et0 = e0
+        et1 = e1
+        et2 = e2
+    else:
+        (v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2, et0, et1,
+         et2) = _position_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2)
+    v_cmd, psi_cmd, th_cmd = limits_scalar(
+        v_cmd, psi_cmd, th_cmd, buf[p + VC * s], buf[p + PC * s], buf[p + TC * s],
+        rate_limited, buf[p + CVMIN * s], buf[p + CVMAX * s], buf[p + CPMAX * s],
+        buf[p + RV * s], buf[p + RPSI * s], buf[p + RTH * s], dt)
+    buf[p + VC * s] = v_cmd
+    buf[p + PC * s] = psi_cmd
+    buf[p + TC * s] = th_cmd
+    uu = velocity_error_sq(v_cmd, psi_cmd, th_cmd, buf[p + LVX * s], buf[p + LVY * s],
+                           buf[p + LVZ * s])
+    vcost = e0 * e0 + e1 * e1 + e2 * e2 + uu
+    buf[p + SS * s] = ss
+    buf[p + O * s] = o0
+    buf[p + (O + 1) * s] = o1
+    buf[p + (O + 2) * s] = o2
+    buf[p + UU * s] = uu
+    buf[p + VCOST * s] = vcost
+    buf[p + DRIVE * s] = drive
+    buf[p + ZE * s] = z0
+    buf[p + (ZE + 1) * s] = z1
+    buf[p + (ZE + 2) * s] = z2
+    buf[p + E * s] = e0
+    buf[p + (E + 1) * s] = e1
+    buf[p + (E + 2) * s] = e2
+    # metrics on the true error and its transform (the controller's when nothing differs)
+    if faults:
+        wt0 = buf[p + X * s] - buf[p + TRUE_LEAD * s] - buf[p + OFF * s]
+        wt1 = buf[p + Y * s] - buf[p + (TRUE_LEAD + 1) * s] - buf[p + (OFF + 1) * s]
+        wt2 = buf[p + Z * s] - buf[p + (TRUE_LEAD + 2) * s] - buf[p + (OFF + 2) * s]
+        et0 = transform(wt0, z0)[0]
+        et1 = transform(wt1, z1)[0]
+        et2 = transform(wt2, z2)[0]
+    else:
+        wt0 = w0
+        wt1 = w1
+        wt2 = w2
+    buf[p + W * s] = wt0
+    buf[p + (W + 1) * s] = wt1
+    buf[p + (W + 2) * s] = wt2
+    _accumulate(buf, p + ACC * s, s, kf, steady, wt0, wt1, wt2, w0, w1, w2, z0, z1, z2,
+                et0, et1, et2, mu_inf)
+
+
+@jit_internal
+def _accumulate(buf, a, s, kf, steady, wt0, wt1, wt2, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-def]
+                et0, et1, et2, mu_inf):
+    """The metric sums of one sample into the accumulator rows starting at a."""
+    w2s, was, e2s, eas, q2s, qas, rmax, rmax_m, viol, bad = error_terms(
+        wt0, wt1, wt2, w0, w1, w2, z0, z1, z2, et0, et1, et2, mu_inf,
+        buf[a + L.A_MAX_RATIO * s], buf[a + L.A_MAX_RATIO_MEAS * s])
+    buf[a + L.A_MAX_RATIO * s] = rmax
+    buf[a + L.A_MAX_RATIO_MEAS * s] = rmax_m
+    buf[a + L.A_W2 * s] += w2s
+    buf[a + L.A_WABS * s] += was
+    buf[a + L.A_E2 * s] += e2s
+    buf[a + L.A_EABS * s] += eas
+    buf[a + L.A_Q2 * s] += q2s
+    buf[a + L.A_QABS * s] += qas
+    buf[a + L.A_N * s] += 1.0
+    if steady:
+        buf[a + L.A_STEADY * s] += w2s
+        buf[a + (L.A_STEADY + 1) * s] += was
+        buf[a + (L.A_STEADY + 2) * s] += e2s
+        buf[a + (L.A_STEADY + 3) * s] += eas
+        buf[a + (L.A_STEADY + 4) * s] += q2s
+        buf[a + (L.A_STEADY + 5) * s] += qas
+        buf[a + L.A_N_STEADY * s] += 1.0
+    nv = buf[a + L.A_VIOL * s]
+    buf[a + L.A_VIOL * s] = nv + 1.0 if viol else nv
+    lb = buf[a + L.A_LAST_BAD * s]
+    buf[a + L.A_LAST_BAD * s] = kf if bad else lb
+
+
+@jit_internal
+def learn(buf, p, s, dt, nn):  # type: ignore[no-untyped-def]
+    """Step 4a: energy and cost integrals, adaptive law (28) and the exact learning step
+    of laws (21), (23) for φ held (`ppcrl.core.actor_critic`)."""
+    a = p + ACC * s
+    buf[a + L.A_ENERGY * s] += buf[p + UU * s] * dt
+    buf[a + L.A_COST * s] += buf[p + VCOST * s] * dt
+    buf[p + PH * s] = adaptive_step(buf[p + PH * s], buf[p + DRIVE * s], buf[p + GB * s], dt,
+                                    buf[p + DECAY * s])
+    ss = buf[p + SS * s]
+    move = not ss <= 0.0
+    ea, ec, inv = learn_factors(ss, buf[p + KA * s], buf[p + KC * s], dt)
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    c0 = 0.0
+    c1 = 0.0
+    c2 = 0.0
+    for j in range(nn):
+        q = p + (NODES + NB * j) * s
+        f = buf[q + N_PHI * s]
+        a0 += f * buf[q + N_ACTOR * s]
+        a1 += f * buf[q + (N_ACTOR + 1) * s]
+        a2 += f * buf[q + (N_ACTOR + 2) * s]
+        c0 += f * buf[q + N_CRITIC * s]
+        c1 += f * buf[q + (N_CRITIC + 1) * s]
+        c2 += f * buf[q + (N_CRITIC + 2) * s]
+    da0, dc0 = _learn_delta(a0, c0, inv, ea, ec)
+    da1, dc1 = _learn_delta(a1, c1, inv, ea, ec)
+    da2, dc2 = _learn_delta(a2, c2, inv, ea, ec)
+    for j in range(nn):
+        q = p + (NODES + NB * j) * s
+        f = buf[q + N_PHI * s]
+        for c in range(3):
+            da = da0 if c == 0 else (da1 if c == 1 else da2)
+            dc = dc0 if c == 0 else (dc1 if c == 1 else dc2)
+            wa = buf[q + (N_ACTOR + c) * s]
+            wc = buf[q + (N_CRITIC + c) * s]
+            buf[q + (N_ACTOR + c) * s] = wa + f * da if move else wa
+            buf[q + (N_CRITIC + c) * s] = wc + f * dc if move else wc
+
+
+@jit_internal
+def plant_step(buf, p, s, dt, d0, dm, d1):  # type: ignore[no-untyped-def]
+    """Step 4b, the first-order plant: one RK4 step of (1)–(2) with the command (rows
+    VC, PC, TC) held and the disturbance at rows d0, dm, d1 (t, t + dt/2, t + dt); then
+    the finiteness probe (state and Ψ̂) into row FIN."""
+    nx, ny, nz, nv, npsi, nth = follower_rk4(
+        buf[p + X * s], buf[p + Y * s], buf[p + Z * s], buf[p + V * s], buf[p + PSI * s],
+        buf[p + TH * s], buf[p + VC * s], buf[p + PC * s], buf[p + TC * s],
+        buf[p + ETA * s], buf[p + (ETA + 1) * s], buf[p + (ETA + 2) * s], dt,
+        buf[p + d0 * s], buf[p + (d0 + 1) * s], buf[p + (d0 + 2) * s],
+        buf[p + dm * s], buf[p + (dm + 1) * s], buf[p + (dm + 2) * s],
+        buf[p + d1 * s], buf[p + (d1 + 1) * s], buf[p + (d1 + 2) * s])
+    buf[p + X * s] = nx
+    buf[p + Y * s] = ny
+    buf[p + Z * s] = nz
+    buf[p + V * s] = nv
+    buf[p + PSI * s] = npsi
+    buf[p + TH * s] = nth
+    buf[p + FIN * s] = nx + ny + nz + nv + npsi + nth + buf[p + PH * s]
+
+
+@jit_internal
+def log_sample(buf, p, s, nn, LOG, j, i):  # type: ignore[no-untyped-def]
+    """Step 3: sample j of the time series of agent i (LOG rows of `ppcrl.core.layout`)."""
+    for c in range(6):
+        LOG[j, L.LOG_STATE + c, i] = buf[p + (X + c) * s]
+    LOG[j, L.LOG_CMD, i] = buf[p + VC * s]
+    LOG[j, L.LOG_CMD + 1, i] = buf[p + PC * s]
+    LOG[j, L.LOG_CMD + 2, i] = buf[p + TC * s]
+    na = 0.0
+    nc = 0.0
+    for jj in range(nn):
+        q = p + (NODES + NB * jj) * s
+        sa = 0.0
+        sc = 0.0
+        for c in range(3):
+            wa = buf[q + (N_ACTOR + c) * s]
+            wc = buf[q + (N_CRITIC + c) * s]
+            na += wa * wa
+            nc += wc * wc
+            sa += wa
+            sc += wc
+        LOG[j, L.NLOG_FIXED + jj, i] = sa / 3.0
+        LOG[j, L.NLOG_FIXED + nn + jj, i] = sc / 3.0
+    for c in range(3):
+        LOG[j, L.LOG_OMEGA + c, i] = buf[p + (W + c) * s]
+        LOG[j, L.LOG_ZETA + c, i] = buf[p + (ZE + c) * s]
+        LOG[j, L.LOG_E + c, i] = buf[p + (E + c) * s]
+    LOG[j, L.LOG_PSI_HAT, i] = buf[p + PH * s]
+    LOG[j, L.LOG_ACTOR_NORM, i] = math.sqrt(na)
+    LOG[j, L.LOG_CRITIC_NORM, i] = math.sqrt(nc)
+    LOG[j, L.LOG_COST, i] = buf[p + VCOST * s]
+    o0 = buf[p + O * s]
+    o1 = buf[p + (O + 1) * s]
+    o2 = buf[p + (O + 2) * s]
+    LOG[j, L.LOG_ACTOR_OUT, i] = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
