@@ -21,6 +21,7 @@ run: $(STAMP)
 ## install everything (every extra, test tools) and run the whole suite, no skips
 test: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q -p no:cacheprovider
 

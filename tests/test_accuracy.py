@@ -53,16 +53,22 @@ def _state(b):  # type: ignore[no-untyped-def]
 
 
 def _faulty(seed: int) -> ppcrl.Scenario:
-    return ppcrl.load_scenario("vee-manoeuvre", {
-        "sim.duration": 2.0, "sim.seed": seed, "sensors.noise_sigma_m": 0.02,
-        "sensors.delay_s": 0.03, "link.loss_probability": 0.1,
-        "wind.gust_amplitude": [0.3, 0.2, 0.0]})
+    return ppcrl.load_scenario(
+        "vee-manoeuvre",
+        {
+            "sim.duration": 2.0,
+            "sim.seed": seed,
+            "sensors.noise_sigma_m": 0.02,
+            "sensors.delay_s": 0.03,
+            "link.loss_probability": 0.1,
+            "wind.gust_amplitude": [0.3, 0.2, 0.0],
+        },
+    )
 
 
 @pytest.mark.parametrize("faulty", [False, True])
 def test_threads_chunks_and_groups_do_not_change_bits(faulty: bool) -> None:
-    runs = ([resolve(_faulty(s)) for s in range(5)] if faulty
-            else [_paper(2.0) for _ in range(5)])
+    runs = [resolve(_faulty(s)) for s in range(5)] if faulty else [_paper(2.0) for _ in range(5)]
     ref = build_batch(runs)
     run_batch(ref, parallel=False)
     want = _state(ref)

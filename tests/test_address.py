@@ -58,9 +58,14 @@ def test_address_of_checks_the_return_type() -> None:
 
 def test_the_helper_process_fills_the_cache_for_the_kernel(tmp_path: Path) -> None:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    done = subprocess.run([sys.executable, "-m", "ppcrl.core.precompile", "3", "64", "0", "0",
-                           "_finite"],
-                          env=env, check=True, timeout=300, capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "ppcrl.core.precompile", "3", "64", "0", "0", "_finite"],
+        env=env,
+        check=True,
+        timeout=300,
+        capture_output=True,
+        text=True,
+    )
     written = sorted(p.name for p in tmp_path.rglob("*.nbi"))
     assert any(n.startswith("tile._finite_n3_t64-") for n in written)
     assert not any(n.startswith("tile._control_n3_t64-") for n in written)  # only what it was asked
@@ -70,8 +75,9 @@ def test_the_helper_process_fills_the_cache_for_the_kernel(tmp_path: Path) -> No
 def test_the_kernel_waits_for_a_loop_the_helper_is_compiling() -> None:
     from ppcrl.core.variants import _Helper
 
-    script = ("import time; print('start a', flush=True); time.sleep(1.0); "
-              "print('done a', flush=True)")
+    script = (
+        "import time; print('start a', flush=True); time.sleep(1.0); print('done a', flush=True)"
+    )
     process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     helper = _Helper(process)
     helper.wait_for("b")  # never started: no wait

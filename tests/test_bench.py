@@ -10,10 +10,21 @@ from typer.testing import CliRunner
 
 from ppcrl.cli import app
 
-KEYS = ("paper_sim_seconds", "paper_realtime_factor", "naive_agent_step_seconds",
-        "solve_ivp_agent_step_seconds", "ratio_vs_naive", "ratio_vs_solve_ivp",
-        "accuracy_vs_solve_ivp_m", "throughput", "warmup_seconds_cold", "warmup_seconds_cached",
-        "warmup_seconds_cold_batch", "warmup_seconds_cached_batch", "cpu_count")
+KEYS = (
+    "paper_sim_seconds",
+    "paper_realtime_factor",
+    "naive_agent_step_seconds",
+    "solve_ivp_agent_step_seconds",
+    "ratio_vs_naive",
+    "ratio_vs_solve_ivp",
+    "accuracy_vs_solve_ivp_m",
+    "throughput",
+    "warmup_seconds_cold",
+    "warmup_seconds_cached",
+    "warmup_seconds_cold_batch",
+    "warmup_seconds_cached_batch",
+    "cpu_count",
+)
 
 
 @pytest.fixture(scope="module")
@@ -31,9 +42,16 @@ def test_every_key_is_written(bench: dict) -> None:
 
 
 def test_values_are_sane(bench: dict) -> None:
-    pos = ("paper_sim_seconds", "paper_realtime_factor", "naive_agent_step_seconds",
-           "solve_ivp_agent_step_seconds", "warmup_seconds_cold", "warmup_seconds_cached",
-           "warmup_seconds_cold_batch", "warmup_seconds_cached_batch")
+    pos = (
+        "paper_sim_seconds",
+        "paper_realtime_factor",
+        "naive_agent_step_seconds",
+        "solve_ivp_agent_step_seconds",
+        "warmup_seconds_cold",
+        "warmup_seconds_cached",
+        "warmup_seconds_cold_batch",
+        "warmup_seconds_cached_batch",
+    )
     for k in pos:
         assert math.isfinite(bench[k]) and bench[k] > 0, k
     assert bench["paper_realtime_factor"] == pytest.approx(60.0 / bench["paper_sim_seconds"])

@@ -13,13 +13,24 @@ N = 20
 
 
 def st(mean: float | None, mx: float | None = None) -> dict[str, Any]:
-    return {"mean": mean, "std": 0.0, "min": mean, "max": mean if mx is None else mx,
-            "n": N, "n_missing": 0}  # fmt: skip
+    return {
+        "mean": mean,
+        "std": 0.0,
+        "min": mean,
+        "max": mean if mx is None else mx,
+        "n": N,
+        "n_missing": 0,
+    }
 
 
 def order(share: float, ppc_lt_norl: float = 1.0) -> dict[str, Any]:
-    return {"holds": round(share * N), "n": N, "ppc_lt_norl": round(ppc_lt_norl * N),
-            "norl_lt_noppc": N, "ppc_lt_noppc": N}  # fmt: skip
+    return {
+        "holds": round(share * N),
+        "n": N,
+        "ppc_lt_norl": round(ppc_lt_norl * N),
+        "norl_lt_noppc": N,
+        "ppc_lt_noppc": N,
+    }
 
 
 def stats_block() -> dict[str, Any]:
@@ -33,27 +44,49 @@ def stats_block() -> dict[str, Any]:
     }
     out = {}
     for n, (mse, rev, prev, srmse, en, ratio) in vals.items():
-        out[n] = {"mse": st(mse), "err_reversals": st(rev), "pitch_reversals": st(prev),
-                  "steady_rmse": st(srmse), "control_energy": st(en),
-                  "max_funnel_ratio": st(ratio), "runs_with_violations": 0,
-                  "violation_time_s": st(None), "runs_not_converged": 0}  # fmt: skip
+        out[n] = {
+            "mse": st(mse),
+            "err_reversals": st(rev),
+            "pitch_reversals": st(prev),
+            "steady_rmse": st(srmse),
+            "control_energy": st(en),
+            "max_funnel_ratio": st(ratio),
+            "runs_with_violations": 0,
+            "violation_time_s": st(None),
+            "runs_not_converged": 0,
+        }
     return out
 
 
 def match_block(factor: float = 1.5) -> dict[str, Any]:
-    return {"candidates": {"omega_whole": {"worst_factor": factor, "paper_order_on_mse": True}},
-            "matching": ["omega_whole"] if factor <= 2.0 else [], "closest": "omega_whole",
-            "match_factor": 2.0}  # fmt: skip
+    return {
+        "candidates": {"omega_whole": {"worst_factor": factor, "paper_order_on_mse": True}},
+        "matching": ["omega_whole"] if factor <= 2.0 else [],
+        "closest": "omega_whole",
+        "match_factor": 2.0,
+    }
 
 
-def case(name: str, k_c: float, k_a: float, conv: float, rev: float,
-         ovs: float) -> dict[str, Any]:  # fmt: skip
-    return {"case": name, "k_c": k_c, "k_a": k_a,
-            "meets_condition_24": k_a > 0.5 and k_a > k_c > k_a / 2,
-            "nominal": {"convergence_time_s": conv, "reversals": rev, "weight_overshoot": ovs,
-                        "diverged": False, "funnel_violations": 0},
-            "seeds": {"convergence_time_s": st(conv), "diverged_runs": 0,
-                      "error_not_converged": 0, "runs_with_violations": 0}}  # fmt: skip
+def case(name: str, k_c: float, k_a: float, conv: float, rev: float, ovs: float) -> dict[str, Any]:
+    return {
+        "case": name,
+        "k_c": k_c,
+        "k_a": k_a,
+        "meets_condition_24": k_a > 0.5 and k_a > k_c > k_a / 2,
+        "nominal": {
+            "convergence_time_s": conv,
+            "reversals": rev,
+            "weight_overshoot": ovs,
+            "diverged": False,
+            "funnel_violations": 0,
+        },
+        "seeds": {
+            "convergence_time_s": st(conv),
+            "diverged_runs": 0,
+            "error_not_converged": 0,
+            "runs_with_violations": 0,
+        },
+    }
 
 
 def good() -> dict[str, Any]:
@@ -64,24 +97,43 @@ def good() -> dict[str, Any]:
         "nominal": {
             "runs": {
                 "ppc-rl": {"max_funnel_ratio": 0.9, "funnel_violations": 0},
-                "literal": {"steady_rmse": 0.1, "initial_rms": 2.0, "max_funnel_ratio": 0.9,
-                            "funnel_violations": 0},
+                "literal": {
+                    "steady_rmse": 0.1,
+                    "initial_rms": 2.0,
+                    "max_funnel_ratio": 0.9,
+                    "funnel_violations": 0,
+                },
             },
             "match": match_block(),
-            "learning": {"actor_ratio": [0.05] * 4, "critic_ratio": [0.05] * 4,
-                         "actor_out_final_over_peak": [0.0] * 4, "cost_ratio": [0.001] * 4,
-                         "cost_max_rise": [0.0] * 4, "cost_nonincreasing": [1.0] * 4},
+            "learning": {
+                "actor_ratio": [0.05] * 4,
+                "critic_ratio": [0.05] * 4,
+                "actor_out_final_over_peak": [0.0] * 4,
+                "cost_ratio": [0.001] * 4,
+                "cost_max_rise": [0.0] * 4,
+                "cost_nonincreasing": [1.0] * 4,
+            },
         },
-        "seeds": {cond: {"stats": stats_block(), "match": match_block(),
-                         "ordering": {nopp: {"omega_whole.mse": order(0.9),
-                                             "omega_whole.mae": order(0.9)}
-                                      for nopp in ("no-ppc", "no-ppc-tuned")}}
-                  for cond in ("clean", "disturbed")},
-        "table2": {"cases": [case("nominal", 0.8, 1.0, 11.7, 1.0, 0.05),
-                             case("low-kc", 0.4, 1.0, 17.0, 1.0, 0.05),
-                             case("high-kc", 1.2, 1.0, 8.8, 3.0, 0.2),
-                             case("high-ka", 0.8, 1.2, 10.0, 3.0, 0.2)]},
-    }  # fmt: skip
+        "seeds": {
+            cond: {
+                "stats": stats_block(),
+                "match": match_block(),
+                "ordering": {
+                    nopp: {"omega_whole.mse": order(0.9), "omega_whole.mae": order(0.9)}
+                    for nopp in ("no-ppc", "no-ppc-tuned")
+                },
+            }
+            for cond in ("clean", "disturbed")
+        },
+        "table2": {
+            "cases": [
+                case("nominal", 0.8, 1.0, 11.7, 1.0, 0.05),
+                case("low-kc", 0.4, 1.0, 17.0, 1.0, 0.05),
+                case("high-kc", 1.2, 1.0, 8.8, 3.0, 0.2),
+                case("high-ka", 0.8, 1.2, 10.0, 3.0, 0.2),
+            ]
+        },
+    }
 
 
 def verdicts(results: dict[str, Any]) -> dict[str, str]:
@@ -90,9 +142,19 @@ def verdicts(results: dict[str, Any]) -> dict[str, str]:
 
 def test_all_hold_on_good_results() -> None:
     claims = evaluate_claims(good())
-    assert {c["id"] for c in claims} == {"bounds", "no_ppc", "no_rl", "ordering", "magnitudes",
-                                         "weights", "costs", "gains", "stable", "energy",
-                                         "literal"}  # fmt: skip
+    assert {c["id"] for c in claims} == {
+        "bounds",
+        "no_ppc",
+        "no_rl",
+        "ordering",
+        "magnitudes",
+        "weights",
+        "costs",
+        "gains",
+        "stable",
+        "energy",
+        "literal",
+    }
     for c in claims:
         assert c["verdict"] == HOLDS, (c["id"], c["evidence"])
         assert c["verdict"] in VERDICTS and c["rule"] and c["evidence"] and c["numbers"]
@@ -187,8 +249,7 @@ def _gains_partly(r):  # type: ignore[no-untyped-def]
 
 def _gains_fails(r):  # type: ignore[no-untyped-def]
     for n in ("high-kc", "high-ka"):
-        _case(r, n)["nominal"].update(convergence_time_s=20.0, reversals=0.5,
-                                      weight_overshoot=0.01)
+        _case(r, n)["nominal"].update(convergence_time_s=20.0, reversals=0.5, weight_overshoot=0.01)
 
 
 def _stable_partly(r):  # type: ignore[no-untyped-def]
@@ -212,8 +273,9 @@ def _literal_partly(r):  # type: ignore[no-untyped-def]
 
 
 def _literal_fails(r):  # type: ignore[no-untyped-def]
-    r["nominal"]["runs"]["literal"].update(steady_rmse=2.7, max_funnel_ratio=16.0,
-                                           funnel_violations=20000)
+    r["nominal"]["runs"]["literal"].update(
+        steady_rmse=2.7, max_funnel_ratio=16.0, funnel_violations=20000
+    )
 
 
 FLIPS = [

@@ -22,19 +22,51 @@ def test_run_writes_every_output(tmp_path: Path) -> None:
     res = _run("run", "paper", "--out", str(out), *SHORT)
     assert res.exit_code == 0, res.output
     metrics = json.loads((out / "metrics.json").read_text())
-    for key in ("mse", "rmse", "mae", "steady_rmse", "max_funnel_ratio", "funnel_violations",
-                "min_separation_m", "control_energy", "convergence_time_s", "diverged", "steps",
-                "wall_time_s", "per_uav"):
+    for key in (
+        "mse",
+        "rmse",
+        "mae",
+        "steady_rmse",
+        "max_funnel_ratio",
+        "funnel_violations",
+        "min_separation_m",
+        "control_energy",
+        "convergence_time_s",
+        "diverged",
+        "steps",
+        "wall_time_s",
+        "per_uav",
+    ):
         assert key in metrics
     assert len(metrics["per_uav"]) == 4 and metrics["steps"] == 400
     assert "duration = 4.0" in (out / "scenario.toml").read_text()
     ts = pd.read_parquet(out / "timeseries.parquet")
     assert len(ts) == 401 * 4
-    for col in ("t", "uav", "x", "v", "psi", "theta", "v_cmd", "omega_x", "zeta_x", "e_x",
-                "psi_hat", "actor_norm", "critic_norm", "cost_V"):
+    for col in (
+        "t",
+        "uav",
+        "x",
+        "v",
+        "psi",
+        "theta",
+        "v_cmd",
+        "omega_x",
+        "zeta_x",
+        "e_x",
+        "psi_hat",
+        "actor_norm",
+        "critic_norm",
+        "cost_V",
+    ):
         assert col in ts.columns
-    for fig in ("fig3_position_errors", "fig4_attitude_errors", "fig5_weights", "fig6_costs",
-                "fig7_adaptive", "trajectories_3d"):
+    for fig in (
+        "fig3_position_errors",
+        "fig4_attitude_errors",
+        "fig5_weights",
+        "fig6_costs",
+        "fig7_adaptive",
+        "trajectories_3d",
+    ):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
     assert (out / "flight.acmi").exists() and (out / "trajectories_3d.html").exists()
     assert "all" in res.output and "RMSE" in res.output
@@ -74,8 +106,9 @@ def test_acmi_zip(tmp_path: Path) -> None:
     import zipfile
 
     out = tmp_path / "run"
-    assert _run("run", "paper", "--out", str(out), *SHORT, "--no-figures",
-                "--acmi-zip").exit_code == 0
+    assert (
+        _run("run", "paper", "--out", str(out), *SHORT, "--no-figures", "--acmi-zip").exit_code == 0
+    )
     with zipfile.ZipFile(out / "flight.zip.acmi") as z:
         assert [n for n in z.namelist() if n.endswith(".txt.acmi")] == z.namelist()
         assert len(z.namelist()) == 1
@@ -93,8 +126,9 @@ def test_acmi_zip(tmp_path: Path) -> None:
         (["paper", "--acmi-rate", "0"], "error: --acmi-rate: must be > 0"),
     ],
 )
-def test_bad_input_one_line_exit_2_nothing_written(tmp_path: Path, args: list[str],
-                                                  message: str) -> None:
+def test_bad_input_one_line_exit_2_nothing_written(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
     out = tmp_path / "run"
     res = runner.invoke(app, ["run", *args, "--out", str(out)])
     assert res.exit_code == 2
@@ -106,10 +140,25 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path: Path, args: list[st
 
 def test_divergence_exits_3_and_keeps_what_it_wrote(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    res = runner.invoke(app, [
-        "run", "paper", "--out", str(out), "--controller", "no-ppc", "--no-figures",
-        "--set", "controller.c=1e300", "--set", "envelope.speed_max=1e308",
-        "--set", "envelope.along_max=1e300", *SHORT])  # fmt: skip
+    res = runner.invoke(
+        app,
+        [
+            "run",
+            "paper",
+            "--out",
+            str(out),
+            "--controller",
+            "no-ppc",
+            "--no-figures",
+            "--set",
+            "controller.c=1e300",
+            "--set",
+            "envelope.speed_max=1e308",
+            "--set",
+            "envelope.along_max=1e300",
+            *SHORT,
+        ],
+    )
     assert res.exit_code == 3
     assert "diverged" in res.output
     m = json.loads((out / "metrics.json").read_text())

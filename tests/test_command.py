@@ -20,8 +20,27 @@ def test_commanded_pitch_is_asin_of_the_climb_ratio_and_course_is_atan2() -> Non
         lpsi = RNG.uniform(-math.pi, math.pi)
         lvx, lvy, lvz = lv * math.cos(lpsi), lv * math.sin(lpsi), RNG.uniform(-3.0, 3.0)
         # limits wide open: V_d = V_r + U_p exactly
-        v, psi, th = command(ux, uy, uz, lvx, lvy, lvz, math.cos(lpsi), math.sin(lpsi), lv,
-                             20.0, 0.3, -1e9, 1e9, 1e9, 1e9, 0.0, 1e9, 10.0, 1.0)
+        v, psi, th = command(
+            ux,
+            uy,
+            uz,
+            lvx,
+            lvy,
+            lvz,
+            math.cos(lpsi),
+            math.sin(lpsi),
+            lv,
+            20.0,
+            0.3,
+            -1e9,
+            1e9,
+            1e9,
+            1e9,
+            0.0,
+            1e9,
+            10.0,
+            1.0,
+        )
         vx, vy, vz = lvx + ux, lvy + uy, lvz + uz
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         assert v == pytest.approx(speed, rel=1e-14)  # U_p goes through the leader frame and back

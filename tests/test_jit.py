@@ -55,8 +55,12 @@ def test_functions_with_reference_counting_free_what_they_allocate() -> None:
 
 
 def test_the_engine_uses_them() -> None:
-    for dispatcher in (funnel, libm.exp, variants.tiles_for(3).kernel,
-                       variants.tiles_for(3).lanes["_control"]):
+    for dispatcher in (
+        funnel,
+        libm.exp,
+        variants.tiles_for(3).kernel,
+        variants.tiles_for(3).lanes["_control"],
+    ):
         assert dispatcher._compiler.pipeline_class is NoRefcountCompiler
     for dispatcher in (controller.control,):
         assert dispatcher._compiler.pipeline_class is LeanCompiler

@@ -16,16 +16,19 @@ N = 4000
 
 def _compiled(fn, arity):  # type: ignore[no-untyped-def]
     if arity == 1:
+
         @njit
         def loop1(x, out):  # type: ignore[no-untyped-def]
             for i in range(x.shape[0]):
                 out[i] = fn(x[i])
+
         return loop1
 
     @njit
     def loop2(y, x, out):  # type: ignore[no-untyped-def]
         for i in range(x.shape[0]):
             out[i] = fn(y[i], x[i])
+
     return loop2
 
 

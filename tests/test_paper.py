@@ -50,9 +50,12 @@ def test_same_seed_same_bits_other_seed_other_draws() -> None:
 
 
 def test_batched_equals_single_and_parallel_equals_serial() -> None:
-    scs = [ppcrl.load_scenario("vee-manoeuvre", {"sim.duration": 5.0, "sim.seed": s,
-                                                 "sensors.noise_sigma_m": 0.02})
-           for s in range(3)]
+    scs = [
+        ppcrl.load_scenario(
+            "vee-manoeuvre", {"sim.duration": 5.0, "sim.seed": s, "sensors.noise_sigma_m": 0.02}
+        )
+        for s in range(3)
+    ]
     single = [ppcrl.simulate(s, log_every=0).metrics for s in scs]
     batched = [r.metrics for r in ppcrl.simulate_runs([resolve(s) for s in scs])]
     assert [_no_wall(m) for m in single] == [_no_wall(m) for m in batched]
@@ -84,8 +87,12 @@ def test_runs_with_different_steady_windows_are_not_batched_together() -> None:
 
 @pytest.mark.parametrize("count", [4, 80])  # exact pairs and the k-d tree path
 def test_a_follower_lost_at_t0_never_counts_in_the_separation(count: int) -> None:
-    over = {"sim.duration": 2.0, "followers.pattern.count": count,
-            "followers.pattern.spacing": 30.0, "followers.initial_error_fraction": 0.5}
+    over = {
+        "sim.duration": 2.0,
+        "followers.pattern.count": count,
+        "followers.pattern.spacing": 30.0,
+        "followers.initial_error_fraction": 0.5,
+    }
     sc = ppcrl.load_scenario("vee-manoeuvre", over)
     # put follower 1 on top of follower 0, then lose it at t = 0
     from ppcrl.engine.setup import resolve as _resolve
@@ -94,8 +101,9 @@ def test_a_follower_lost_at_t0_never_counts_in_the_separation(count: int) -> Non
     r.init[1, :3] = r.init[0, :3] + [0.01, 0.0, 0.0]
     clean = ppcrl.simulate_runs([r])[0].metrics["min_separation_m"]
     assert clean < 0.1
-    sc_lost = ppcrl.load_scenario("vee-manoeuvre", {**over, "faults.loss": [{"uav": 1,
-                                                                            "time_s": 0.0}]})
+    sc_lost = ppcrl.load_scenario(
+        "vee-manoeuvre", {**over, "faults.loss": [{"uav": 1, "time_s": 0.0}]}
+    )
     r2 = _resolve(sc_lost)
     r2.init[1, :3] = r2.init[0, :3] + [0.01, 0.0, 0.0]
     m = ppcrl.simulate_runs([r2])[0].metrics

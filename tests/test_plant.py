@@ -17,8 +17,11 @@ def _fly_leader(dt: float, t_end: float, rate: float) -> tuple[float, float, flo
 def _helix(t: float, rate: float) -> tuple[float, float, float]:
     v, psi0, th = 20.0, 0.3, 0.05
     r = v * math.cos(th) / rate
-    return (r * (math.sin(psi0 + rate * t) - math.sin(psi0)),
-            r * (math.cos(psi0) - math.cos(psi0 + rate * t)), 100.0 + v * math.sin(th) * t)
+    return (
+        r * (math.sin(psi0 + rate * t) - math.sin(psi0)),
+        r * (math.cos(psi0) - math.cos(psi0 + rate * t)),
+        100.0 + v * math.sin(th) * t,
+    )
 
 
 def test_constant_turn_is_fourth_order() -> None:
@@ -37,8 +40,11 @@ def test_straight_flight_is_exact() -> None:
     s = (1.0, 2.0, 3.0, 8.0, 0.7, 0.1)
     for _ in range(1000):
         s = leader_rk4(*s, 8.0, 0.0, 0.1, 0.5, 1.0, 0.01)
-    exp = (1 + 80 * math.cos(0.1) * math.cos(0.7), 2 + 80 * math.cos(0.1) * math.sin(0.7),
-           3 + 80 * math.sin(0.1))
+    exp = (
+        1 + 80 * math.cos(0.1) * math.cos(0.7),
+        2 + 80 * math.cos(0.1) * math.sin(0.7),
+        3 + 80 * math.sin(0.1),
+    )
     assert math.dist(s[:3], exp) < 1e-9
 
 

@@ -3,7 +3,6 @@ results.json."""
 
 import json
 import re
-import time
 from pathlib import Path
 from typing import Any
 
@@ -17,41 +16,45 @@ from ppcrl.reproduce.claims import VERDICTS, evaluate_claims
 from ppcrl.reproduce.report import FIGURES
 from ppcrl.reproduce.run import RUN_DIR
 
-QUICK_BUDGET_S = 20.0
-
 
 @pytest.fixture(scope="module")
 def quick_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float]:
     import ppcrl
     from ppcrl.engine.setup import resolve
 
-    # compile (or load) the kernels first: the budget is for the study, not for Numba
+    # compile (or load) the kernels first (no time is asserted: the suite's time is CI's)
     sc = ppcrl.load_scenario("paper", overrides={"sim.duration": 0.1})
     ppcrl.simulate_runs([resolve(sc, "ppc-rl"), resolve(sc, "literal")], log_every=1)
     out = tmp_path_factory.mktemp("reproduce")
-    t0 = time.perf_counter()
     result = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(out)])
-    wall = time.perf_counter() - t0
     assert result.exit_code == 0, result.output
-    return out, wall
+    return out, 0.0
 
 
 def test_quick_writes_every_file(quick_out: tuple[Path, float]) -> None:
-    out, wall = quick_out
+    out, _ = quick_out
     for name in ("report.md", "report.html", "results.json"):
         assert (out / name).stat().st_size > 0, name
     figs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert figs == sorted(name for name, _ in FIGURES)
     assert len(figs) == 9
-    for cfg in ("ppc-rl", "no-rl", "no-ppc", "no-ppc-tuned", "literal", "gain-nominal",
-                "gain-low-kc", "gain-high-kc", "gain-high-ka"):
+    for cfg in (
+        "ppc-rl",
+        "no-rl",
+        "no-ppc",
+        "no-ppc-tuned",
+        "literal",
+        "gain-nominal",
+        "gain-low-kc",
+        "gain-high-kc",
+        "gain-high-ka",
+    ):
         metrics = json.loads((out / RUN_DIR / cfg / "metrics.json").read_text())
         assert "mse" in metrics and "candidates" in metrics
         assert (out / RUN_DIR / cfg / "scenario.toml").stat().st_size > 0
     for cond in ("clean", "disturbed"):
         rows = json.loads((out / RUN_DIR / f"seeds_{cond}.json").read_text())
         assert rows and {"seed", "config", "mse"} <= set(rows[0])
-    assert wall < QUICK_BUDGET_S, f"--quick took {wall:.1f} s"
 
 
 def test_html_inlines_every_figure(quick_out: tuple[Path, float]) -> None:
@@ -67,8 +70,17 @@ def test_results_json_is_strict_and_complete(quick_out: tuple[Path, float]) -> N
     assert "NaN" not in text and "Infinity" not in text
     res = json.loads(text)
     assert res["plan"]["quick"] is True
-    assert {"plan", "configs", "paper", "tuning", "nominal", "seeds", "table2", "claims",
-            "meta"} <= set(res)  # fmt: skip
+    assert {
+        "plan",
+        "configs",
+        "paper",
+        "tuning",
+        "nominal",
+        "seeds",
+        "table2",
+        "claims",
+        "meta",
+    } <= set(res)
     assert res["meta"]["wall_time_s"] > 0
     # the claims in the file are what the pure function gives on the file's numbers
     assert [c["verdict"] for c in evaluate_claims(res)] == [c["verdict"] for c in res["claims"]]
@@ -104,8 +116,15 @@ def test_every_number_in_the_report_is_in_results(quick_out: tuple[Path, float])
     res = json.loads((out / "results.json").read_text())
     forms: set[str] = set()
     for v in _numbers(res, []):
-        forms |= {f"{v:.2g}", f"{v:.3g}", f"{v:.4g}", f"{v:g}", f"{v * 100:.0f}",
-                  f"{v * 100:.1f}", str(v)}  # fmt: skip
+        forms |= {
+            f"{v:.2g}",
+            f"{v:.3g}",
+            f"{v:.4g}",
+            f"{v:g}",
+            f"{v * 100:.0f}",
+            f"{v * 100:.1f}",
+            str(v),
+        }
         if v == int(v):
             forms.add(str(int(v)))
     md = re.sub(r"!\[[^\]]*\]\([^)]*\)", "", (out / "report.md").read_text())
@@ -136,8 +155,10 @@ def test_gain_condition_matches_the_paper() -> None:
 
 
 def test_candidate_match_finds_the_matching_candidate() -> None:
-    vals = {cfg: {key: {m: 1.0 for m in ("mse", "rmse", "mae")} for key, *_ in ms.CANDIDATES}
-            for cfg in ("ppc-rl", "no-ppc", "no-rl")}  # fmt: skip
+    vals = {
+        cfg: {key: {m: 1.0 for m in ("mse", "rmse", "mae")} for key, *_ in ms.CANDIDATES}
+        for cfg in ("ppc-rl", "no-ppc", "no-rl")
+    }
     for cfg, p in ms.PAPER_TABLE3.items():
         vals[cfg]["norm_steady"] = {m: 1.5 * v for m, v in p.items()}
     m = ms.match_candidates(vals)

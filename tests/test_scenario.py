@@ -56,8 +56,9 @@ def test_paper_printed_is_rejected_with_uav_axis_error_and_bound() -> None:
 
 
 def test_paper_printed_runs_with_a_funnel_sized_from_the_initial_errors() -> None:
-    sc = load_scenario("paper-printed", {"funnel.size_from_initial": True, "funnel.rho": 0.08,
-                                         "sim.duration": 5.0})
+    sc = load_scenario(
+        "paper-printed", {"funnel.size_from_initial": True, "funnel.rho": 0.08, "sim.duration": 5.0}
+    )
     res = ppcrl.simulate(sc, log_every=0)
     assert not res.metrics["diverged"]
     assert res.metrics["max_funnel_ratio"] < 1.0
@@ -86,8 +87,9 @@ def test_unknown_scenario_and_bad_toml(tmp_path) -> None:  # type: ignore[no-unt
 
 def test_show_round_trips_every_builtin(tmp_path) -> None:  # type: ignore[no-untyped-def]
     for name in builtin_names():
-        sc = load_scenario(name, {"funnel.size_from_initial": True}
-                           if name == "paper-printed" else None)
+        sc = load_scenario(
+            name, {"funnel.size_from_initial": True} if name == "paper-printed" else None
+        )
         text = scenario_toml(sc)
         assert "[controller.rbf]" in text and "dt = 0.01" in text
         path = tmp_path / f"{name}.toml"
@@ -104,8 +106,9 @@ def test_patterns() -> None:
     assert (r.offsets[:, 0] < 0).all()  # behind a north-bound leader
     assert abs(r.init[:, :3] - (r.offsets + sc.leader.position)).max() < 0.9 * 4.0
     for kind in ("line", "grid"):
-        sc2 = load_scenario("vee-manoeuvre", {"followers.pattern.kind": kind,
-                                              "followers.pattern.count": 9})
+        sc2 = load_scenario(
+            "vee-manoeuvre", {"followers.pattern.kind": kind, "followers.pattern.count": 9}
+        )
         offs = resolve(sc2).offsets
         d = ((offs[:, None] - offs[None]) ** 2).sum(-1) ** 0.5
         assert d[~(d == 0)].min() == pytest.approx(15.0)

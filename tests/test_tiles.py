@@ -54,19 +54,31 @@ def _alone_equals_batched(runs, log_every=1) -> list:  # type: ignore[no-untyped
 
 
 FAULTS = {
-    "wind": {"wind.constant": [2.0, -1.0, 0.3], "wind.gust_amplitude": [1.0, 0.5, 0.2],
-             "wind.turbulence_sigma": [0.5, 0.5, 0.2]},
-    "sensors": {"sensors.noise_sigma_m": 0.05, "sensors.bias_m": [0.1, -0.05, 0.02],
-                "sensors.drift_sigma_m": 0.1, "sensors.drift_tau_s": 5.0, "sensors.delay_s": 0.03},
+    "wind": {
+        "wind.constant": [2.0, -1.0, 0.3],
+        "wind.gust_amplitude": [1.0, 0.5, 0.2],
+        "wind.turbulence_sigma": [0.5, 0.5, 0.2],
+    },
+    "sensors": {
+        "sensors.noise_sigma_m": 0.05,
+        "sensors.bias_m": [0.1, -0.05, 0.02],
+        "sensors.drift_sigma_m": 0.1,
+        "sensors.drift_tau_s": 5.0,
+        "sensors.delay_s": 0.03,
+    },
     "link": {"link.delay_s": 0.05, "link.loss_probability": 0.2, "link.extrapolate": True},
 }
 
 
 def test_every_controller_kind_wind_and_manoeuvre() -> None:
-    vee = _sc("vee-manoeuvre", **{"disturbance.kind": "none", "wind.constant": [2.0, -1.0, 0.3],
-                                  "sim.duration": 12.0})  # turns from t = 10 s
-    runs = [resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 12.0}), kind)
-            for s, kind in enumerate(["ppc-rl", "no-rl", "no-ppc", "ppc-rl", "no-rl"])]
+    vee = _sc(
+        "vee-manoeuvre",
+        **{"disturbance.kind": "none", "wind.constant": [2.0, -1.0, 0.3], "sim.duration": 12.0},
+    )  # turns from t = 10 s
+    runs = [
+        resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 12.0}), kind)
+        for s, kind in enumerate(["ppc-rl", "no-rl", "no-ppc", "ppc-rl", "no-rl"])
+    ]
     runs += [resolve(vee)] * 3  # 6 followers per run
     b = build_batch(runs)
     assert not driver.has_faults(b) and b.n_agents == 38
@@ -103,9 +115,14 @@ def test_the_literal_law_has_its_own_variant() -> None:
 
 
 def test_a_lost_follower_leaves_the_tiles_and_the_others_go_on() -> None:
-    sets = {"sim.duration": 1.0, "actuators.speed_rate": 2.0, "actuators.course_rate_deg_s": 20,
-            "actuators.pitch_max_deg": 5.0, "controller.b": 0.0,
-            "controller.rbf.width": [1.5, 2.0, 2.5, 2.0, 1.8, 2.2, 2.0]}
+    sets = {
+        "sim.duration": 1.0,
+        "actuators.speed_rate": 2.0,
+        "actuators.course_rate_deg_s": 20,
+        "actuators.pitch_max_deg": 5.0,
+        "controller.b": 0.0,
+        "controller.rbf.width": [1.5, 2.0, 2.5, 2.0, 1.8, 2.2, 2.0],
+    }
     runs = [resolve(_sc("paper", **sets, **{"sim.seed": s})) for s in range(5)]
     runs.append(resolve(_sc("paper", **sets, **{"faults.loss": [{"uav": 2, "time_s": 0.33}]})))
     res = _alone_equals_batched(runs, log_every=3)
@@ -120,8 +137,12 @@ def test_a_lost_follower_leaves_the_tiles_and_the_others_go_on() -> None:
 
 def test_a_diverged_run_stops_and_the_others_go_on() -> None:
     runs = [resolve(_sc("paper", **{"sim.seed": s, "sim.duration": 8.0})) for s in range(5)]
-    runs.insert(1, resolve(_sc("paper", **{"autopilot.eta": [300.0, 300.0, 300.0],
-                                           "sim.duration": 8.0}), "no-ppc"))
+    runs.insert(
+        1,
+        resolve(
+            _sc("paper", **{"autopilot.eta": [300.0, 300.0, 300.0], "sim.duration": 8.0}), "no-ppc"
+        ),
+    )
     res = _alone_equals_batched(runs, log_every=10)
     assert res[1].metrics["diverged"] and not any(r.metrics["diverged"] for r in res[2:])
     steps = res[1].metrics["steps"]
@@ -145,16 +166,32 @@ def test_uneven_chunks_give_the_same_bits() -> None:
     n, k = b.steps, 0
     for c in (1, 7, 50, 10**6):
         k1 = min(n + 1, k + c)
-        kern(k, k1, n, b.dt, int(np.ceil(0.8 * n)), 0, 1, True, b.params, b.state, b.acc,
-             (log, llog), groups)
+        kern(
+            k,
+            k1,
+            n,
+            b.dt,
+            int(np.ceil(0.8 * n)),
+            0,
+            1,
+            True,
+            b.params,
+            b.state,
+            b.acc,
+            (log, llog),
+            groups,
+        )
         k = k1
-    assert _same([np.array(a) for a in (*want.state, *want.acc)],
-                 [np.array(a) for a in (*b.state, *b.acc)])
+    assert _same(
+        [np.array(a) for a in (*want.state, *want.acc)], [np.array(a) for a in (*b.state, *b.acc)]
+    )
 
 
 def test_other_node_counts_compile_their_own_variant() -> None:
-    sc = _sc("vee-manoeuvre", **{"controller.rbf.nodes": 5, "controller.rbf.spacing": 1.5,
-                                 "disturbance.kind": "none"})
+    sc = _sc(
+        "vee-manoeuvre",
+        **{"controller.rbf.nodes": 5, "controller.rbf.spacing": 1.5, "disturbance.kind": "none"},
+    )
     _lanes_agree([resolve(sc)] * 3)
     assert variants.tiles_for(5) is not variants.tiles_for(7)
 
@@ -202,7 +239,8 @@ def test_vector_width_does_not_change_bits(tmp_path) -> None:  # type: ignore[no
     for width, cache in (("512", "a"), ("256", "b")):
         env = {k: v for k, v in os.environ.items() if k != "NUMBA_CPU_FEATURES"}
         env.update(NUMBA_CACHE_DIR=str(tmp_path / cache), PPCRL_VECTOR_WIDTH=width)
-        res = subprocess.run([sys.executable, "-c", _HASH], env=env, capture_output=True,
-                             text=True, check=True)
+        res = subprocess.run(
+            [sys.executable, "-c", _HASH], env=env, capture_output=True, text=True, check=True
+        )
         out.append(res.stdout.split())
     assert out[0] == out[1]

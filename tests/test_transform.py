@@ -33,6 +33,7 @@ def test_transform_is_two_artanh_and_nu_is_its_derivative(omega: float) -> None:
 
 def test_time_derivative_is_gamma_plus_nu_omega_dot() -> None:
     """ė = Γ + ν ω̇ along ω(t) = 1.5 sin t inside ζ(t) = 3.8 e^(−0.5t) + 0.2 (on [0, 1])."""
+
     def e_of(t: float) -> float:
         return transform(1.5 * math.sin(t), funnel(t, 4.0, 0.2, 0.5)[0])[0]
 

@@ -47,8 +47,9 @@ def _child(agents: int, steps: int, batches: int, out: Path) -> None:
     for b in built:
         raw = run_batch(b, log_every=0)
         wall += raw.wall_time_s
-    (out / "result.json").write_text(json.dumps(
-        {"ns_per_agent_step": wall / (batches * runs * UAVS * steps) * 1e9}))
+    (out / "result.json").write_text(
+        json.dumps({"ns_per_agent_step": wall / (batches * runs * UAVS * steps) * 1e9})
+    )
 
 
 def main() -> int:
@@ -66,17 +67,43 @@ def main() -> int:
         return 2
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        child = subprocess.Popen([sys.executable, __file__, "--agents", str(a.agents), "--steps",
-                                  str(a.steps), "--batches", str(a.batches), "--child", tmp])
+        child = subprocess.Popen(
+            [
+                sys.executable,
+                __file__,
+                "--agents",
+                str(a.agents),
+                "--steps",
+                str(a.steps),
+                "--batches",
+                str(a.batches),
+                "--child",
+                tmp,
+            ]
+        )
         while not (out / "ready").exists():
             if child.poll() is not None:
                 print("profile_tile: the run failed before profiling", file=sys.stderr)
                 return 1
             time.sleep(0.1)
         data = out / "perf.data"
-        perf = subprocess.Popen(["perf", "record", "-q", "-e", "cpu-clock", "-F", "2000", "-p",
-                                 str(child.pid), "-o", str(data)],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        perf = subprocess.Popen(
+            [
+                "perf",
+                "record",
+                "-q",
+                "-e",
+                "cpu-clock",
+                "-F",
+                "2000",
+                "-p",
+                str(child.pid),
+                "-o",
+                str(data),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         time.sleep(0.5)
         (out / "go").touch()
         child.wait()
@@ -85,8 +112,12 @@ def main() -> int:
         if child.returncode != 0 or not data.exists():
             print("profile_tile: perf recorded nothing (perf_event_paranoid?)", file=sys.stderr)
             return 1
-        lines = subprocess.run(["perf", "script", "-i", str(data), "-F", "ip,sym"],
-                               capture_output=True, text=True, env=dict(os.environ)).stdout
+        lines = subprocess.run(
+            ["perf", "script", "-i", str(data), "-F", "ip,sym"],
+            capture_output=True,
+            text=True,
+            env=dict(os.environ),
+        ).stdout
         entries = sorted((v, k) for k, v in json.loads((out / "entries.json").read_text()).items())
         result = json.loads((out / "result.json").read_text())
     counts: collections.Counter[str] = collections.Counter()

@@ -40,10 +40,15 @@ __all__ = [
 #: the public names imported on first use, so that `import ppcrl.core` (the compiled core
 #: alone, as the cold-cache compile helper needs it) does not load the engine, SciPy and
 #: the scenario schema
-_LAZY = {"simulate": "ppcrl.engine.simulate", "simulate_runs": "ppcrl.engine.simulate",
-         "Result": "ppcrl.result", "Scenario": "ppcrl.scenario",
-         "builtin_names": "ppcrl.scenario", "load_scenario": "ppcrl.scenario",
-         "scenario_toml": "ppcrl.scenario"}
+_LAZY = {
+    "simulate": "ppcrl.engine.simulate",
+    "simulate_runs": "ppcrl.engine.simulate",
+    "Result": "ppcrl.result",
+    "Scenario": "ppcrl.scenario",
+    "builtin_names": "ppcrl.scenario",
+    "load_scenario": "ppcrl.scenario",
+    "scenario_toml": "ppcrl.scenario",
+}
 
 
 def __getattr__(name: str) -> Any:

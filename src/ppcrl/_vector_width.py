@@ -13,8 +13,11 @@ import sys
 
 def prefer_wide_vectors() -> None:
     """Set NUMBA_CPU_FEATURES to the host's features plus -prefer-256-bit (AVX-512 only)."""
-    if ("numba" in sys.modules or "NUMBA_CPU_FEATURES" in os.environ
-            or os.environ.get("PPCRL_VECTOR_WIDTH") == "256"):
+    if (
+        "numba" in sys.modules
+        or "NUMBA_CPU_FEATURES" in os.environ
+        or os.environ.get("PPCRL_VECTOR_WIDTH") == "256"
+    ):
         return
     try:
         import llvmlite.binding as ll

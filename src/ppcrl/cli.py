@@ -13,8 +13,12 @@ from rich.console import Console
 from ppcrl.core.kinds import KIND_HELP
 from ppcrl.errors import ScenarioError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Safe learning-based formation control of fixed-wing UAV swarms.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Safe learning-based formation control of fixed-wing UAV swarms.",
+)
 scenario_app = typer.Typer(no_args_is_help=True, help="List and show scenarios.")
 app.add_typer(scenario_app, name="scenario")
 
@@ -35,9 +39,7 @@ def fail(err: ScenarioError) -> typer.Exit:
 def run(
     scenario: Annotated[str, typer.Argument(help="built-in name or TOML file")] = "paper",
     out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("runs/paper"),
-    controller: Annotated[
-        str | None, typer.Option("--controller", help=KIND_HELP)
-    ] = None,
+    controller: Annotated[str | None, typer.Option("--controller", help=KIND_HELP)] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
     no_acmi: Annotated[bool, typer.Option("--no-acmi", help="skip flight.acmi")] = False,
     acmi_zip: Annotated[bool, typer.Option("--acmi-zip", help="write flight.zip.acmi")] = False,
@@ -49,16 +51,25 @@ def run(
     """Simulate a scenario and write metrics, time series, figures and a Tacview file."""
     from ppcrl.output import RunOptions, run_to_dir
 
-    opts = RunOptions(acmi=not no_acmi, acmi_zip=acmi_zip, acmi_rate_hz=acmi_rate,
-                      figures=not no_figures)
+    opts = RunOptions(
+        acmi=not no_acmi, acmi_zip=acmi_zip, acmi_rate_hz=acmi_rate, figures=not no_figures
+    )
     try:
-        metrics = run_to_dir(scenario, out, controller=controller, overrides=set_ or [],
-                             options=opts, console=console)
+        metrics = run_to_dir(
+            scenario,
+            out,
+            controller=controller,
+            overrides=set_ or [],
+            options=opts,
+            console=console,
+        )
     except ScenarioError as err:
         raise fail(err) from None
     if metrics["diverged"]:
-        err_console.print(f"error: run diverged (non-finite state) at t = "
-                          f"{metrics['diverged_time_s']:.2f} s; metrics written to {out}")
+        err_console.print(
+            f"error: run diverged (non-finite state) at t = "
+            f"{metrics['diverged_time_s']:.2f} s; metrics written to {out}"
+        )
         raise typer.Exit(EXIT_DIVERGED)
 
 
@@ -138,8 +149,9 @@ def campaign(
     from ppcrl.campaign import run_campaign
 
     try:
-        run_campaign(spec, out, scheduler=scheduler, workers=workers, resume=resume,
-                     console=console)
+        run_campaign(
+            spec, out, scheduler=scheduler, workers=workers, resume=resume, console=console
+        )
     except ScenarioError as err:
         raise fail(err) from None
 

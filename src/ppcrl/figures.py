@@ -17,8 +17,9 @@ def _uavs(m: int) -> np.ndarray:
     return np.unique(np.linspace(0, m - 1, min(m, MAX_LINES)).round().astype(int))
 
 
-def uav_lines(ax, t: np.ndarray, y: np.ndarray, ylabel: str,  # type: ignore[no-untyped-def]
-              uavs: "np.ndarray | range | None" = None) -> None:
+def uav_lines(
+    ax, t: np.ndarray, y: np.ndarray, ylabel: str, uavs: "np.ndarray | range | None" = None
+) -> None:
     """Draw y[:, i] against t for each UAV i (labelled 'UAV i+1'), with a y label and grid."""
     for i in range(y.shape[1]) if uavs is None else uavs:
         ax.plot(t, y[:, i], lw=1, label=f"UAV {i + 1}")
@@ -59,8 +60,11 @@ def fig4_attitude_errors(res: "Result", path: Path) -> str:
     t, keep = res.t, res.valid
     att = res.attitude_errors()
     fig, axes = _grid(3, "Speed, course and pitch errors relative to the leader")
-    rows = (("dv", "Δv (m/s)", 1.0), ("dpsi", "Δψ (deg)", 180 / np.pi),
-            ("dtheta", "Δθ (deg)", 180 / np.pi))  # fmt: skip
+    rows = (
+        ("dv", "Δv (m/s)", 1.0),
+        ("dpsi", "Δψ (deg)", 180 / np.pi),
+        ("dtheta", "Δθ (deg)", 180 / np.pi),
+    )
     for ax, (key, label, scale) in zip(axes, rows, strict=True):
         uav_lines(ax, t[keep], att[key][keep] * scale, label, _uavs(att[key].shape[1]))
     axes[-1].set_xlabel("t (s)")
@@ -73,10 +77,15 @@ def fig5_weights(res: "Result", path: Path) -> str:
     t, keep = res.t, res.valid
     fig, axes = _grid(2, "Actor (a) and critic (b) weights", height=3.0)
     for ax, pre, name in ((axes[0], "wa", "actor"), (axes[1], "wc", "critic")):
-        for i in _uavs(res.log.shape[2])[:4]:  # type: ignore[union-attr]
+        for i in _uavs(res.resolved.count)[:4]:
             for j in range(res.nodes):
-                ax.plot(t[keep], res.series(f"{pre}_{j + 1}")[keep, i], lw=0.8,
-                        color=f"C{i % 10}", label=f"UAV {i + 1}" if j == 0 else None)
+                ax.plot(
+                    t[keep],
+                    res.series(f"{pre}_{j + 1}")[keep, i],
+                    lw=0.8,
+                    color=f"C{i % 10}",
+                    label=f"UAV {i + 1}" if j == 0 else None,
+                )
         ax.set_ylabel(f"{name} weights χ̂")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=4)
@@ -84,8 +93,9 @@ def fig5_weights(res: "Result", path: Path) -> str:
     return _save(fig, path)
 
 
-def _per_uav(res: "Result", name: str, label: str, title: str, path: Path,
-             log: bool = False) -> str:
+def _per_uav(
+    res: "Result", name: str, label: str, title: str, path: Path, log: bool = False
+) -> str:
     t, keep = res.t, res.valid
     y = res.series(name)
     idx = _uavs(y.shape[1])[:4]

@@ -27,10 +27,16 @@ def _stats(acc: np.ndarray, base: int, count: float) -> dict[str, float]:
     mse_e, mae_e = acc[base + 2] / n, acc[base + 3] / n
     mse_q, mae_q = acc[base + 4] / n, acc[base + 5] / n
     return {
-        "mse": mse, "rmse": math.sqrt(mse), "mae": mae,
-        "mse_e": mse_e, "rmse_e": math.sqrt(mse_e), "mae_e": mae_e,
-        "mse_norm": mse_q, "rmse_norm": math.sqrt(mse_q), "mae_norm": mae_q,
-    }  # fmt: skip
+        "mse": mse,
+        "rmse": math.sqrt(mse),
+        "mae": mae,
+        "mse_e": mse_e,
+        "rmse_e": math.sqrt(mse_e),
+        "mae_e": mae_e,
+        "mse_norm": mse_q,
+        "rmse_norm": math.sqrt(mse_q),
+        "mae_norm": mae_q,
+    }
 
 
 def _block(acc: np.ndarray, dt: float, n: int) -> dict[str, Any]:
@@ -42,8 +48,12 @@ def _block(acc: np.ndarray, dt: float, n: int) -> dict[str, Any]:
     never = last_bad >= n or any(acc[L.A_N] == 0)
     conv = None if never else float((last_bad + 1.0) * dt)
     out: dict[str, Any] = {
-        "mse": whole["mse"], "rmse": whole["rmse"], "mae": whole["mae"],
-        "steady_mse": steady["mse"], "steady_rmse": steady["rmse"], "steady_mae": steady["mae"],
+        "mse": whole["mse"],
+        "rmse": whole["rmse"],
+        "mae": whole["mae"],
+        "steady_mse": steady["mse"],
+        "steady_rmse": steady["rmse"],
+        "steady_mae": steady["mae"],
         "max_funnel_ratio": float(acc[L.A_MAX_RATIO].max()),
         "max_funnel_ratio_measured": float(acc[L.A_MAX_RATIO_MEAS].max()),
         "funnel_violations": int(tot[L.A_VIOL]),
@@ -54,12 +64,13 @@ def _block(acc: np.ndarray, dt: float, n: int) -> dict[str, Any]:
             "whole": whole,
             "steady": steady,
         },
-    }  # fmt: skip
+    }
     return out
 
 
-def run_metrics(acc: np.ndarray, racc: np.ndarray, dt: float, n: int,
-                wall: float) -> dict[str, Any]:
+def run_metrics(
+    acc: np.ndarray, racc: np.ndarray, dt: float, n: int, wall: float
+) -> dict[str, Any]:
     """metrics.json content for one run: acc (NACC, M) its agents, racc (NRACC,) its run."""
     div_step = int(racc[L.R_DIV_STEP])
     out = _block(acc, dt, n)
@@ -74,7 +85,7 @@ def run_metrics(acc: np.ndarray, racc: np.ndarray, dt: float, n: int,
     out["lost_uavs"] = [int(i) for i in np.flatnonzero(np.isfinite(acc[L.A_LOST_T]))]
     per = []
     for i in range(acc.shape[1]):
-        b = _block(acc[:, i:i + 1], dt, n)
+        b = _block(acc[:, i : i + 1], dt, n)
         b.pop("candidates")
         b["uav"] = i + 1
         if div_step >= 0:
@@ -83,4 +94,3 @@ def run_metrics(acc: np.ndarray, racc: np.ndarray, dt: float, n: int,
         per.append(b)
     out["per_uav"] = per
     return out
-

@@ -64,39 +64,65 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
     idx = keep[::step]
     if idx[-1] != keep[-1]:
         idx = np.append(idx, keep[-1])
-    m = res.log.shape[2]  # type: ignore[union-attr]
+    m = res.resolved.count
     lead = np.column_stack([res.leader(c) for c in ("x", "y", "z")])
-    pos = np.concatenate([lead[:, None, :], np.stack(
-        [res.series(c) for c in ("x", "y", "z")], axis=-1)], axis=1)
+    pos = np.concatenate(
+        [lead[:, None, :], np.stack([res.series(c) for c in ("x", "y", "z")], axis=-1)], axis=1
+    )
     psi = np.concatenate([res.leader("psi")[:, None], res.series("psi")], axis=1)
     theta = np.concatenate([res.leader("theta")[:, None], res.series("theta")], axis=1)
     speed = np.concatenate([res.leader("v")[:, None], res.series("v")], axis=1)
     psi_dot = np.gradient(psi[keep], t_all[keep], axis=0) if len(keep) > 1 else 0 * psi[keep]
     roll = np.zeros_like(psi)
     roll[keep] = roll_from_turn(speed[keep], psi_dot)
-    objects = [AcmiObject(name="Virtual leader", color="Red", group="ppcrl", slot=0,
-                          callsign="Lead")]
-    objects += [AcmiObject(name=f"UAV {i + 1}", color="Blue", group="ppcrl", slot=i + 1)
-                for i in range(m)]
+    objects = [
+        AcmiObject(name="Virtual leader", color="Red", group="ppcrl", slot=0, callsign="Lead")
+    ]
+    objects += [
+        AcmiObject(name=f"UAV {i + 1}", color="Blue", group="ppcrl", slot=i + 1) for i in range(m)
+    ]
     events = []
     conv = res.metrics.get("convergence_time_s")
     if conv is not None and conv <= t_all[idx[-1]]:
-        events.append(AcmiEvent(t=float(conv), kind="Bookmark", object_index=None,
-                                text="formation converged (all |ω| ≤ μ∞)"))
-    ratio = np.max(np.abs(np.stack([res.series(f"omega_{a}") / res.series(f"zeta_{a}")
-                                    for a in "xyz"])), axis=0)[keep]
+        events.append(
+            AcmiEvent(
+                t=float(conv),
+                kind="Bookmark",
+                object_index=None,
+                text="formation converged (all |ω| ≤ μ∞)",
+            )
+        )
+    ratio = np.max(
+        np.abs(np.stack([res.series(f"omega_{a}") / res.series(f"zeta_{a}") for a in "xyz"])),
+        axis=0,
+    )[keep]
     inside = np.vstack([np.zeros((1, m), dtype=bool), ratio >= 1.0])
     starts = np.argwhere(inside[1:] & ~inside[:-1])
     for j, i in starts[:1000]:
-        events.append(AcmiEvent(t=float(t_all[keep[j]]), kind="Message", object_index=int(i) + 1,
-                                text=f"UAV {i + 1} outside its funnel (|ω|/ζ = {ratio[j, i]:.2f})"))
+        events.append(
+            AcmiEvent(
+                t=float(t_all[keep[j]]),
+                kind="Message",
+                object_index=int(i) + 1,
+                text=f"UAV {i + 1} outside its funnel (|ω|/ζ = {ratio[j, i]:.2f})",
+            )
+        )
     origin = res.scenario.origin
     return write_acmi(
-        path, t=t_all[idx], positions=pos[idx], psi=psi[idx], theta=theta[idx], roll=roll[idx],
-        objects=objects, origin_lat_deg=origin.latitude_deg, origin_lon_deg=origin.longitude_deg,
-        origin_alt_m=origin.altitude_m, title=f"ppcrl {res.scenario.name} ({res.resolved.kind})",
-        events=events, compress=compress,
-    )  # fmt: skip
+        path,
+        t=t_all[idx],
+        positions=pos[idx],
+        psi=psi[idx],
+        theta=theta[idx],
+        roll=roll[idx],
+        objects=objects,
+        origin_lat_deg=origin.latitude_deg,
+        origin_lon_deg=origin.longitude_deg,
+        origin_alt_m=origin.altitude_m,
+        title=f"ppcrl {res.scenario.name} ({res.resolved.kind})",
+        events=events,
+        compress=compress,
+    )
 
 
 def write_views(res: Result, out: Path) -> None:
@@ -104,26 +130,41 @@ def write_views(res: Result, out: Path) -> None:
 
     keep = res.valid
     lead = np.column_stack([res.leader(c) for c in ("x", "y", "z")])
-    pos = np.concatenate([lead[:, None, :], np.stack(
-        [res.series(c) for c in ("x", "y", "z")], axis=-1)], axis=1)[keep]
+    pos = np.concatenate(
+        [lead[:, None, :], np.stack([res.series(c) for c in ("x", "y", "z")], axis=-1)], axis=1
+    )[keep]
     names = ["virtual", *(f"UAV {i + 1}" for i in range(pos.shape[1] - 1))]
-    plot_trajectories_png(out / "figures" / "trajectories_3d.png", t=res.t[keep], positions=pos,
-                          names=names)
+    plot_trajectories_png(
+        out / "figures" / "trajectories_3d.png", t=res.t[keep], positions=pos, names=names
+    )
     write_trajectories_html(out / "trajectories_3d.html", t=res.t[keep], positions=pos, names=names)
 
 
 def summary_table(res: Result) -> Table:
     m = res.metrics
     table = Table(title=f"{res.scenario.name} · {res.resolved.kind} · {m['steps']} steps")
-    for col in ("UAV", "RMSE (m)", "steady RMSE (m)", "max |ω|/ζ", "violations",
-                "converged (s)", "energy (m²/s)"):
+    for col in (
+        "UAV",
+        "RMSE (m)",
+        "steady RMSE (m)",
+        "max |ω|/ζ",
+        "violations",
+        "converged (s)",
+        "energy (m²/s)",
+    ):
         table.add_column(col, justify="right")
 
     def row(name: str, d: dict[str, Any]) -> None:
         conv = d["convergence_time_s"]
-        table.add_row(name, f"{d['rmse']:.4f}", f"{d['steady_rmse']:.4f}",
-                      f"{d['max_funnel_ratio']:.3f}", str(d["funnel_violations"]),
-                      "never" if conv is None else f"{conv:.2f}", f"{d['control_energy']:.2f}")
+        table.add_row(
+            name,
+            f"{d['rmse']:.4f}",
+            f"{d['steady_rmse']:.4f}",
+            f"{d['max_funnel_ratio']:.3f}",
+            str(d["funnel_violations"]),
+            "never" if conv is None else f"{conv:.2f}",
+            f"{d['control_energy']:.2f}",
+        )
 
     for d in m["per_uav"][:20]:
         row(str(d["uav"]), d)
@@ -133,9 +174,14 @@ def summary_table(res: Result) -> Table:
     return table
 
 
-def run_to_dir(name_or_path: str, out: Path, controller: str | None = None,
-               overrides: Overrides = None, options: RunOptions | None = None,
-               console: Console | None = None) -> dict[str, Any]:
+def run_to_dir(
+    name_or_path: str,
+    out: Path,
+    controller: str | None = None,
+    overrides: Overrides = None,
+    options: RunOptions | None = None,
+    console: Console | None = None,
+) -> dict[str, Any]:
     """Load, simulate and write DIR (metrics.json, scenario.toml, time series, figures, ACMI).
 
     Raises ScenarioError before anything is written; a diverged run is still written.

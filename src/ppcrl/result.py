@@ -33,7 +33,7 @@ class Result:
     _cache: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
-    def scenario(self):  # type: ignore[no-untyped-def]
+    def scenario(self):
         return self.resolved.scenario
 
     @property
@@ -43,8 +43,11 @@ class Result:
     @property
     def var_names(self) -> tuple[str, ...]:
         n = self.nodes
-        return (*L.LOG_NAMES_FIXED, *(f"wa_{j + 1}" for j in range(n)),
-                *(f"wc_{j + 1}" for j in range(n)))  # fmt: skip
+        return (
+            *L.LOG_NAMES_FIXED,
+            *(f"wa_{j + 1}" for j in range(n)),
+            *(f"wc_{j + 1}" for j in range(n)),
+        )
 
     @property
     def t(self) -> np.ndarray:
@@ -84,10 +87,11 @@ class Result:
         """Long table: one row per (sample, UAV) with t, uav and every logged variable."""
         import pandas as pd
 
-        if self.log is None:
+        if self.log is None or self.leader_log is None:
             raise ValueError("this result has no time series (run with log_every > 0)")
         keep = self.valid
         log = self.log[keep]
+        leader_log = self.leader_log
         t_n, _, m = log.shape
         cols: dict[str, np.ndarray] = {
             "t": np.repeat(self.t[keep], m),
@@ -96,7 +100,7 @@ class Result:
         for j, name in enumerate(self.var_names):
             cols[name] = log[:, j, :].reshape(-1)
         for j, name in enumerate(LEADER_NAMES):
-            cols[f"leader_{name}"] = np.repeat(self.leader_log[keep, j], m)  # type: ignore[index]
+            cols[f"leader_{name}"] = np.repeat(leader_log[keep, j], m)
         return pd.DataFrame(cols)
 
     def plot(self, out_dir: str) -> list[str]:

@@ -304,5 +304,3 @@ def _title(n_followers: int, n_shown: int) -> str:
     if n_shown < n_followers:
         title += f" (showing {n_shown} of {n_followers}, evenly thinned)"
     return title
-
-

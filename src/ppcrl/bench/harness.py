@@ -77,8 +77,13 @@ def cpu_mhz() -> float | None:
 
 def _warmup(cache_dir: str, mode: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-m", "ppcrl.bench.warmup", *([mode] if mode else [])],
-                         env=env, check=True, capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "ppcrl.bench.warmup", *([mode] if mode else [])],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
     return float(json.loads(out.strip().splitlines()[-1])["warmup_s"])
 
 
@@ -108,8 +113,9 @@ def _held_bytes(batch: Any) -> int:
     return sum(seen.values())
 
 
-def measure_throughput(agents: int, agent_steps: float, min_steps: int,
-                       trace_build: bool, extra_runs: int = 2) -> dict[str, Any]:
+def measure_throughput(
+    agents: int, agent_steps: float, min_steps: int, trace_build: bool, extra_runs: int = 2
+) -> dict[str, Any]:
     """Throughput and peak memory of batches of paper runs with `agents` followers in all.
 
     Peak memory of the engine = max(arrays held before padding + the largest padded copy
@@ -138,8 +144,14 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     kept = {id(a) for a in (*b.params, *b.state, *b.acc)}
     pad_batch(b)  # build_batch allocates padded already: normally nothing is copied
     after = _held_bytes(b)
-    largest = max((a.base.nbytes for a in (*b.params, *b.state, *b.acc)
-                   if id(a) not in kept and isinstance(a.base, np.ndarray)), default=0)
+    largest = max(
+        (
+            a.base.nbytes
+            for a in (*b.params, *b.state, *b.acc)
+            if id(a) not in kept and isinstance(a.base, np.ndarray)
+        ),
+        default=0,
+    )
     tracemalloc.start()
     raw = run_batch(b, log_every=0)
     best = min(best, raw.wall_time_s)
@@ -148,12 +160,16 @@ def measure_throughput(agents: int, agent_steps: float, min_steps: int,
     del b
     n = runs * UAVS
     peak = max(before + largest, after + run_peak)
-    return {"agents": n, "steps": steps, "threads": worker_count(n),
-            "agent_steps_per_second": n * steps / best,
-            "agent_step_seconds": best / (n * steps),
-            "peak_bytes_per_agent": peak / n,
-            "held_bytes_per_agent": after / n,
-            "build_peak_bytes_per_agent": None if build_peak is None else build_peak / n}
+    return {
+        "agents": n,
+        "steps": steps,
+        "threads": worker_count(n),
+        "agent_steps_per_second": n * steps / best,
+        "agent_step_seconds": best / (n * steps),
+        "peak_bytes_per_agent": peak / n,
+        "held_bytes_per_agent": after / n,
+        "build_peak_bytes_per_agent": None if build_peak is None else build_peak / n,
+    }
 
 
 def measure(quick: bool, console: Console) -> dict[str, Any]:
@@ -183,8 +199,9 @@ def measure(quick: bool, console: Console) -> dict[str, Any]:
 
     with console.status("warm-up in fresh interpreters (cold, then cached)"):
         res["warmup_seconds_cold"], res["warmup_seconds_cached"] = measure_warmup()
-        res["warmup_seconds_cold_batch"], res["warmup_seconds_cached_batch"] = \
-            measure_warmup("batch")
+        res["warmup_seconds_cold_batch"], res["warmup_seconds_cached_batch"] = measure_warmup(
+            "batch"
+        )
     lap("warmup")
     with console.status("paper scenario"):
         med, best, nolog = measure_paper(5 if quick else 15)
@@ -218,56 +235,115 @@ def measure(quick: bool, console: Console) -> dict[str, Any]:
     thr = []
     for n in AGENTS:
         with console.status(f"throughput, {n} agents"):
-            thr.append(measure_throughput(n, 2e6 if quick else 2e7, 100 if quick else 150,
-                                          trace_build=not quick or n <= 16384,
-                                          extra_runs=0 if quick and n > 1024 else 2))
+            thr.append(
+                measure_throughput(
+                    n,
+                    2e6 if quick else 2e7,
+                    100 if quick else 150,
+                    trace_build=not quick or n <= 16384,
+                    extra_runs=0 if quick and n > 1024 else 2,
+                )
+            )
         lap(f"throughput_{n}")
     res["throughput"] = thr
-    res["ratio_vs_naive"] = {str(x["agents"]): res["naive_agent_step_seconds"] /
-                             x["agent_step_seconds"] for x in thr}
-    res["ratio_vs_solve_ivp"] = {str(x["agents"]): res["solve_ivp_agent_step_seconds"] /
-                                 x["agent_step_seconds"] for x in thr}
+    res["ratio_vs_naive"] = {
+        str(x["agents"]): res["naive_agent_step_seconds"] / x["agent_step_seconds"] for x in thr
+    }
+    res["ratio_vs_solve_ivp"] = {
+        str(x["agents"]): res["solve_ivp_agent_step_seconds"] / x["agent_step_seconds"] for x in thr
+    }
     by = {x["agents"]: x for x in thr}
-    res["linearity_131072_vs_16384"] = (by[131072]["agent_step_seconds"] /
-                                        by[16384]["agent_step_seconds"])
+    res["linearity_131072_vs_16384"] = (
+        by[131072]["agent_step_seconds"] / by[16384]["agent_step_seconds"]
+    )
     res["load_average_1min_at_end"] = os.getloadavg()[0]
     res["bench_seconds"] = time.perf_counter() - t_start
     return res
 
 
 TARGETS = (
-    ("paper 60 s wall (s)", lambda r: r["paper_sim_seconds"], "≤ 0.030",
-     lambda r: r["paper_sim_seconds"] <= 0.030),
-    ("real-time factor", lambda r: r["paper_realtime_factor"], "≥ 2000",
-     lambda r: r["paper_realtime_factor"] >= 2000),
-    ("agent-steps/s at 131,072", lambda r: r["throughput"][-1]["agent_steps_per_second"],
-     "≥ 2e7", lambda r: r["throughput"][-1]["agent_steps_per_second"] >= 2e7),
-    ("× naive at 4", lambda r: r["ratio_vs_naive"]["4"], "≥ 50",
-     lambda r: r["ratio_vs_naive"]["4"] >= 50),
-    ("× naive at 16,384", lambda r: r["ratio_vs_naive"]["16384"], "≥ 500",
-     lambda r: r["ratio_vs_naive"]["16384"] >= 500),
-    ("t/agent-step 131,072 ÷ 16,384", lambda r: r["linearity_131072_vs_16384"], "≤ 1.5",
-     lambda r: r["linearity_131072_vs_16384"] <= 1.5),
-    ("peak bytes/agent (max)", lambda r: max(x["peak_bytes_per_agent"] for x in r["throughput"]
-                                             if x["agents"] >= 1024), "≤ 2048",
-     lambda r: max(x["peak_bytes_per_agent"] for x in r["throughput"]
-                   if x["agents"] >= 1024) <= 2048),
-    ("warm-up cold (s)", lambda r: r["warmup_seconds_cold"], "≤ 5",
-     lambda r: r["warmup_seconds_cold"] <= 5),
-    ("warm-up cached (s)", lambda r: r["warmup_seconds_cached"], "≤ 1",
-     lambda r: r["warmup_seconds_cached"] <= 1),
-    ("warm-up cold, batch (s)", lambda r: r["warmup_seconds_cold_batch"], "≤ 5",
-     lambda r: r["warmup_seconds_cold_batch"] <= 5),
-    ("warm-up cached, batch (s)", lambda r: r["warmup_seconds_cached_batch"], "≤ 1",
-     lambda r: r["warmup_seconds_cached_batch"] <= 1),
-    ("|engine − solve_ivp| (m)", lambda r: r["accuracy_vs_solve_ivp_m"], "≤ 1e-6",
-     lambda r: r["accuracy_vs_solve_ivp_m"] <= 1e-6),
+    (
+        "paper 60 s wall (s)",
+        lambda r: r["paper_sim_seconds"],
+        "≤ 0.030",
+        lambda r: r["paper_sim_seconds"] <= 0.030,
+    ),
+    (
+        "real-time factor",
+        lambda r: r["paper_realtime_factor"],
+        "≥ 2000",
+        lambda r: r["paper_realtime_factor"] >= 2000,
+    ),
+    (
+        "agent-steps/s at 131,072",
+        lambda r: r["throughput"][-1]["agent_steps_per_second"],
+        "≥ 2e7",
+        lambda r: r["throughput"][-1]["agent_steps_per_second"] >= 2e7,
+    ),
+    (
+        "× naive at 4",
+        lambda r: r["ratio_vs_naive"]["4"],
+        "≥ 50",
+        lambda r: r["ratio_vs_naive"]["4"] >= 50,
+    ),
+    (
+        "× naive at 16,384",
+        lambda r: r["ratio_vs_naive"]["16384"],
+        "≥ 500",
+        lambda r: r["ratio_vs_naive"]["16384"] >= 500,
+    ),
+    (
+        "t/agent-step 131,072 ÷ 16,384",
+        lambda r: r["linearity_131072_vs_16384"],
+        "≤ 1.5",
+        lambda r: r["linearity_131072_vs_16384"] <= 1.5,
+    ),
+    (
+        "peak bytes/agent (max)",
+        lambda r: max(x["peak_bytes_per_agent"] for x in r["throughput"] if x["agents"] >= 1024),
+        "≤ 2048",
+        lambda r: (
+            max(x["peak_bytes_per_agent"] for x in r["throughput"] if x["agents"] >= 1024) <= 2048
+        ),
+    ),
+    (
+        "warm-up cold (s)",
+        lambda r: r["warmup_seconds_cold"],
+        "≤ 5",
+        lambda r: r["warmup_seconds_cold"] <= 5,
+    ),
+    (
+        "warm-up cached (s)",
+        lambda r: r["warmup_seconds_cached"],
+        "≤ 1",
+        lambda r: r["warmup_seconds_cached"] <= 1,
+    ),
+    (
+        "warm-up cold, batch (s)",
+        lambda r: r["warmup_seconds_cold_batch"],
+        "≤ 5",
+        lambda r: r["warmup_seconds_cold_batch"] <= 5,
+    ),
+    (
+        "warm-up cached, batch (s)",
+        lambda r: r["warmup_seconds_cached_batch"],
+        "≤ 1",
+        lambda r: r["warmup_seconds_cached_batch"] <= 1,
+    ),
+    (
+        "|engine − solve_ivp| (m)",
+        lambda r: r["accuracy_vs_solve_ivp_m"],
+        "≤ 1e-6",
+        lambda r: r["accuracy_vs_solve_ivp_m"] <= 1e-6,
+    ),
 )
 
 
 def print_table(r: dict[str, Any], console: Console) -> None:
-    t = Table(title=f"ppcrl bench{' --quick' if r['quick'] else ''}: {r['cpu_model']}, "
-                    f"{r['cpu_count']} CPUs, {r['date']}")
+    t = Table(
+        title=f"ppcrl bench{' --quick' if r['quick'] else ''}: {r['cpu_model']}, "
+        f"{r['cpu_count']} CPUs, {r['date']}"
+    )
     t.add_column("agents", justify="right")
     t.add_column("threads", justify="right")
     t.add_column("agent-steps/s", justify="right")
@@ -277,13 +353,25 @@ def print_table(r: dict[str, Any], console: Console) -> None:
     t.add_column("peak B/agent", justify="right")
     for x in r["throughput"]:
         a = str(x["agents"])
-        t.add_row(f"{x['agents']:,}", str(x["threads"]), f"{x['agent_steps_per_second']:.3g}",
-                  f"{x['agent_step_seconds'] * 1e9:.0f}", f"{r['ratio_vs_naive'][a]:.0f}",
-                  f"{r['ratio_vs_solve_ivp'][a]:.0f}", f"{x['peak_bytes_per_agent']:.0f}")
+        t.add_row(
+            f"{x['agents']:,}",
+            str(x["threads"]),
+            f"{x['agent_steps_per_second']:.3g}",
+            f"{x['agent_step_seconds'] * 1e9:.0f}",
+            f"{r['ratio_vs_naive'][a]:.0f}",
+            f"{r['ratio_vs_solve_ivp'][a]:.0f}",
+            f"{x['peak_bytes_per_agent']:.0f}",
+        )
     console.print(t)
-    s = Table(title="figures and targets",
-              caption=("--quick: shorter runs, one try each above 1,024 agents, so noisier; the "
-                       "targets are judged on a full run") if r["quick"] else None)
+    s = Table(
+        title="figures and targets",
+        caption=(
+            "--quick: shorter runs, one try each above 1,024 agents, so noisier; the "
+            "targets are judged on a full run"
+        )
+        if r["quick"]
+        else None,
+    )
     s.add_column("figure")
     s.add_column("measured", justify="right")
     s.add_column("target")

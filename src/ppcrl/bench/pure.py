@@ -25,8 +25,13 @@ def _sincos(x: float) -> tuple[float, float]:
 
 #: libm function → the `math` function a port would call
 AS_MATH: dict[Any, Any] = {
-    libm.exp: math.exp, libm.log: math.log, libm.sin: math.sin, libm.cos: math.cos,
-    libm.sincos: _sincos, libm.atan2: math.atan2, libm.asin: math.asin,
+    libm.exp: math.exp,
+    libm.log: math.log,
+    libm.sin: math.sin,
+    libm.cos: math.cos,
+    libm.sincos: _sincos,
+    libm.atan2: math.atan2,
+    libm.asin: math.asin,
 }
 
 _done: dict[tuple[int, bool], types.FunctionType] = {}

@@ -22,8 +22,9 @@ follower_rhs_py = pure(follower_rhs)
 leader_rhs_py = pure(leader_rhs)
 
 
-def run_reference(batch: Batch, steps: int, rtol: float = 1e-12,
-                  atol: float = 1e-12) -> tuple[np.ndarray, int]:
+def run_reference(
+    batch: Batch, steps: int, rtol: float = 1e-12, atol: float = 1e-12
+) -> tuple[np.ndarray, int]:
     """Final (M, 6) follower states after `steps` steps and the number of RHS evaluations."""
     check_supported(batch)
     P, IP, RP, RIP, SEG, centres, widths = batch.params
@@ -43,9 +44,22 @@ def run_reference(batch: Batch, steps: int, rtol: float = 1e-12,
         lead = y[:6]
         cmds = []
         for i in range(m):
-            x = y[6 + 6 * i:12 + 6 * i]
-            cmd, phi, s, drive = commands(P, i, int(IP[L.KIND, i]), x, lead, t, psi_hat[i],
-                                          actors[i], centres, widths, prev[i], k, dt)
+            x = y[6 + 6 * i : 12 + 6 * i]
+            cmd, phi, s, drive = commands(
+                P,
+                i,
+                int(IP[L.KIND, i]),
+                x,
+                lead,
+                t,
+                psi_hat[i],
+                actors[i],
+                centres,
+                widths,
+                prev[i],
+                k,
+                dt,
+            )
             prev[i] = cmd
             cmds.append(cmd)
             PY.learn(phi, s, actors[i], critics[i], P[L.K_A, i], P[L.K_C, i], dt)
@@ -53,14 +67,15 @@ def run_reference(batch: Batch, steps: int, rtol: float = 1e-12,
             psi_hat[i] = PY.adaptive(psi_hat[i], drive, b, dt, math.exp(-b * dt))
         vt, rate, tht = leader_targets(SEG, RIP, 0, t)
 
-        def rhs(_t, z, cmds=cmds, vt=vt, rate=rate, tht=tht):  # type: ignore[no-untyped-def]
+        def rhs(_t, z, cmds=cmds, vt=vt, rate=rate, tht=tht):
             dz = np.empty_like(z)
             dz[:6] = leader_rhs_py(z[3], z[4], z[5], vt, rate, tht, kv, kth)
             for i in range(m):
                 o = 6 + 6 * i
                 c = cmds[i]
-                dz[o:o + 6] = follower_rhs_py(z[o + 3], z[o + 4], z[o + 5], c[0], c[1], c[2],
-                                              *eta[i])
+                dz[o : o + 6] = follower_rhs_py(
+                    z[o + 3], z[o + 4], z[o + 5], c[0], c[1], c[2], *eta[i]
+                )
             return dz
 
         sol = solve_ivp(rhs, (t, t + dt), y, method="DOP853", rtol=rtol, atol=atol)

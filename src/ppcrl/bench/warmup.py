@@ -30,8 +30,16 @@ def main() -> None:
     t2 = time.perf_counter()
     run_batch(build_batch(runs), parallel=parallel)
     t3 = time.perf_counter()
-    print(json.dumps({"import_s": t1 - t0, "first_s": t2 - t1, "second_s": t3 - t2,
-                      "warmup_s": (t2 - t1) - (t3 - t2)}))
+    print(
+        json.dumps(
+            {
+                "import_s": t1 - t0,
+                "first_s": t2 - t1,
+                "second_s": t3 - t2,
+                "warmup_s": (t2 - t1) - (t3 - t2),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

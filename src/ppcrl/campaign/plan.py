@@ -115,17 +115,24 @@ class Plan:
         return setting, seed, values, raw
 
 
+def _given(x: float | None) -> float:
+    """A distribution parameter the spec's validation guarantees is there."""
+    if x is None:
+        raise ValueError("a distribution parameter is missing (the spec was not validated)")
+    return x
+
+
 def draw(v: Vary, rng: np.random.Generator) -> Any:
     """One seeded draw of a random field."""
     d = v.distribution
     if d == "uniform":
-        return float(rng.uniform(v.low, v.high))  # type: ignore[arg-type]
+        return float(rng.uniform(_given(v.low), _given(v.high)))
     if d == "loguniform":
-        return float(math.exp(rng.uniform(math.log(v.low), math.log(v.high))))  # type: ignore[arg-type]
+        return float(math.exp(rng.uniform(math.log(_given(v.low)), math.log(_given(v.high)))))
     if d == "normal":
-        return float(rng.normal(v.mean, v.sigma))  # type: ignore[arg-type]
+        return float(rng.normal(_given(v.mean), _given(v.sigma)))
     if d == "integers":
-        return int(rng.integers(int(v.low), int(v.high), endpoint=True))  # type: ignore[arg-type]
+        return int(rng.integers(int(_given(v.low)), int(_given(v.high)), endpoint=True))
     choices = v.choices or []
     return choices[int(rng.integers(0, len(choices)))]
 
@@ -163,7 +170,7 @@ def _representative(v: Vary) -> Any:
     if v.distribution == "choice":
         return v.choices[0] if v.choices else None
     if v.distribution == "integers":
-        return int(v.low)  # type: ignore[arg-type]
+        return int(_given(v.low))
     return v.low
 
 

@@ -63,7 +63,7 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
 
 
-def _client(scheduler: str | None, workers: int | None):  # type: ignore[no-untyped-def]
+def _client(scheduler: str | None, workers: int | None):
     try:
         from distributed import Client, LocalCluster
     except ImportError:  # pragma: no cover - the campaign extra is not installed

@@ -96,7 +96,7 @@ class Vary(Strict):
         if missing:
             raise ValueError(f"the {dist} distribution needs {missing[0]}")
         if dist in ("uniform", "loguniform", "integers"):
-            lo, hi = float(self.low), float(self.high)  # type: ignore[arg-type]
+            lo, hi = float(self.low or 0.0), float(self.high or 0.0)  # given: checked above
             if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
                 raise ValueError("low must be below high (both finite)")
             if dist == "loguniform" and lo <= 0:

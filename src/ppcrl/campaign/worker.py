@@ -166,7 +166,7 @@ def run_chunk(plan: Plan, chunk: int) -> list[dict[str, Any]]:
             row = {**base_row, "controller": kind}
             rows.append(row)
             if scenario is None:
-                row.update(status="failed", error=_error_text(err))  # type: ignore[arg-type]
+                row.update(status="failed", error=_error_text(err) if err else "invalid")
                 continue
             try:
                 pending.append((len(rows) - 1, resolve(scenario, kind)))

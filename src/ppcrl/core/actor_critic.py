@@ -29,13 +29,13 @@ def learn_step(
 
 
 @jit_internal
-def learn_factors(s, k_a, k_c, dt):  # type: ignore[no-untyped-def]
+def learn_factors(s, k_a, k_c, dt):
     """(e^(−k_a s dt), e^(−k_c s dt), 1/‖φ‖) of the exact step for s = ‖φ‖² > 0."""
     return exp(-k_a * s * dt), exp(-k_c * s * dt), 1.0 / math.sqrt(s)
 
 
 @jit_internal
-def _learn_delta(a_comp, c_comp, inv, ea, ec):  # type: ignore[no-untyped-def]
+def _learn_delta(a_comp, c_comp, inv, ea, ec):
     """Weight increments along φ for one column: components A, C along u = φ/‖φ‖ move to
     A' = (A − C) e^(−k_a s dt) + C', C' = C e^(−k_c s dt); returns (A' − A, C' − C)/‖φ‖."""
     a_comp *= inv
@@ -47,8 +47,14 @@ def _learn_delta(a_comp, c_comp, inv, ea, ec):  # type: ignore[no-untyped-def]
 
 @jit_internal
 def learn_step_at(
-    phi: np.ndarray, s: float, ca: np.ndarray, cc: np.ndarray, col: int, k_a: float,
-    k_c: float, dt: float,
+    phi: np.ndarray,
+    s: float,
+    ca: np.ndarray,
+    cc: np.ndarray,
+    col: int,
+    k_a: float,
+    k_c: float,
+    dt: float,
 ) -> None:
     """`learn_step` on the weights ca[:, :, col], cc[:, :, col] of (L, m, N) arrays.
 

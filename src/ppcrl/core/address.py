@@ -31,8 +31,10 @@ def address_of(dispatcher: Any, argtypes: tuple, restype: Any) -> int:
     dispatcher.compile(argtypes)
     cres = dispatcher.overloads[argtypes]
     if cres.signature.return_type != restype:
-        raise TypeError(f"{dispatcher.py_func.__name__}{argtypes} returns "
-                        f"{cres.signature.return_type}, not {restype}")
+        raise TypeError(
+            f"{dispatcher.py_func.__name__}{argtypes} returns "
+            f"{cres.signature.return_type}, not {restype}"
+        )
     address = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
     if not address:  # pragma: no cover - a Numba layout this module does not know
         raise RuntimeError(f"no compiled code for {dispatcher.py_func.__name__}{argtypes}")
@@ -46,19 +48,23 @@ def by_address(name: str, index: int, argtypes: tuple, restype: Any) -> Any:
     argtypes = tuple(argtypes)
 
     @intrinsic
-    def call(typingctx, addresses, *args):  # type: ignore[no-untyped-def]
+    def call(typingctx, addresses, *args):
         if tuple(args) != argtypes:
             raise TypingError(f"{name} is called by address for {argtypes}, not {tuple(args)}")
-        if not (isinstance(addresses, nbt.UniTuple) and addresses.dtype == nbt.int64
-                and index < addresses.count):
+        if not (
+            isinstance(addresses, nbt.UniTuple)
+            and addresses.dtype == nbt.int64
+            and index < addresses.count
+        ):
             raise TypingError(f"{name}: addresses must be a tuple of > {index} int64")
         sig = restype(addresses, nbt.StarArgTuple(argtypes))
 
-        def codegen(context, builder, sig, llargs):  # type: ignore[no-untyped-def]
+        def codegen(context, builder, sig, llargs):
             fnty = context.call_conv.get_function_type(restype, argtypes)
             ptr = builder.inttoptr(builder.extract_value(llargs[0], index), fnty.as_pointer())
             status, res = context.call_conv.call_function(
-                builder, ptr, restype, argtypes, cgutils.unpack_tuple(builder, llargs[1]))
+                builder, ptr, restype, argtypes, cgutils.unpack_tuple(builder, llargs[1])
+            )
             with builder.if_then(status.is_error, likely=False):
                 context.call_conv.return_status_propagate(builder, status)
             return res

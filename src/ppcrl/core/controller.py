@@ -24,7 +24,7 @@ from ppcrl.core.rbf import basis, basis3
 
 
 @jit_internal
-def leader_velocity(lv, lpsi, lth):  # type: ignore[no-untyped-def]
+def leader_velocity(lv, lpsi, lth):
     """Inertial velocity (m/s) of a leader state with speed lv, course lpsi, pitch lth."""
     sth, cth = sincos(lth)
     spsi, cpsi = sincos(lpsi)
@@ -32,9 +32,27 @@ def leader_velocity(lv, lpsi, lth):  # type: ignore[no-untyped-def]
 
 
 @jit_internal
-def velocity_command(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyped-def]
-                     lv, v, psi, along_min, along_max, cross_max, vert_max,
-                     v_min, v_max, pitch_max, speed_gain):
+def velocity_command(
+    ux,
+    uy,
+    uz,
+    lvx,
+    lvy,
+    lvz,
+    ch,
+    sh,
+    lv,
+    v,
+    psi,
+    along_min,
+    along_max,
+    cross_max,
+    vert_max,
+    v_min,
+    v_max,
+    pitch_max,
+    speed_gain,
+):
     """Saturate U_p in the leader's heading frame and turn V_d = V_r + U_p into (v*, ψ*, θ*).
 
     (lvx, lvy, lvz): leader velocity, ch, sh = cos, sin of its course ψ_r, lv its speed.
@@ -67,8 +85,7 @@ def velocity_command(ux, uy, uz, lvx, lvy, lvz, ch, sh,  # type: ignore[no-untyp
 
 
 @jit
-def control_literal(w, zeta, leader, v, psi, th,  # type: ignore[no-untyped-def]
-                    psi_hat, ca, centres, widths, p, i, e, phi, out):
+def control_literal(w, zeta, leader, v, psi, th, psi_hat, ca, centres, widths, p, i, e, phi, out):
     """Kind LITERAL: law (22) as printed on ξ = [ω; Δφ] with the leader feed-forward."""
     c = p[L.GAIN_C, i]
     a2 = 2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i]
@@ -101,8 +118,9 @@ def control_literal(w, zeta, leader, v, psi, th,  # type: ignore[no-untyped-def]
 
 
 @jit
-def control(kind, w, zeta, zeta_dot, leader, v, psi, th,  # type: ignore[no-untyped-def]
-            psi_hat, ca, centres, widths, p, i, e, phi, out):
+def control(
+    kind, w, zeta, zeta_dot, leader, v, psi, th, psi_hat, ca, centres, widths, p, i, e, phi, out
+):
     """Commands for one follower.
 
     w, zeta, zeta_dot: (3,) measured position error ω (m), funnel ζ and ζ̇.
@@ -112,23 +130,72 @@ def control(kind, w, zeta, zeta_dot, leader, v, psi, th,  # type: ignore[no-unty
     Returns (v*, ψ*, θ*, s = ‖φ‖², Ψ̂ drive eᵀe s/(2a²), e-dimension used).
     """
     if kind == L.LITERAL:
-        return control_literal(w, zeta, leader, v, psi, th, psi_hat, ca, centres, widths,
-                               p, i, e, phi, out)
+        return control_literal(
+            w, zeta, leader, v, psi, th, psi_hat, ca, centres, widths, p, i, e, phi, out
+        )
     lv = leader[3]
     lvx, lvy, lvz = leader_velocity(lv, leader[4], leader[5])
     sh, ch = sincos(leader[4])
-    v_cmd, psi_cmd, th_cmd, s, drive, e[0], e[1], e[2], out[0], out[1], out[2] = \
-        control_position(kind, w[0], w[1], w[2], zeta[0], zeta[1], zeta[2],
-                         zeta_dot[0], zeta_dot[1], zeta_dot[2], lvx, lvy, lvz,
-                         ch, sh, lv, v, psi, psi_hat, ca[:, :, None], 0, centres, widths, p, i,
-                         phi)
+    v_cmd, psi_cmd, th_cmd, s, drive, e[0], e[1], e[2], out[0], out[1], out[2] = control_position(
+        kind,
+        w[0],
+        w[1],
+        w[2],
+        zeta[0],
+        zeta[1],
+        zeta[2],
+        zeta_dot[0],
+        zeta_dot[1],
+        zeta_dot[2],
+        lvx,
+        lvy,
+        lvz,
+        ch,
+        sh,
+        lv,
+        v,
+        psi,
+        psi_hat,
+        ca[:, :, None],
+        0,
+        centres,
+        widths,
+        p,
+        i,
+        phi,
+    )
     return v_cmd, psi_cmd, th_cmd, s, drive
 
 
 @jit_internal
-def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-def]
-                     zd0, zd1, zd2, lvx, lvy, lvz, ch, sh, lv, v, psi,
-                     psi_hat, ca, col, centres, widths, p, i, phi):
+def control_position(
+    kind,
+    w0,
+    w1,
+    w2,
+    z0,
+    z1,
+    z2,
+    zd0,
+    zd1,
+    zd2,
+    lvx,
+    lvy,
+    lvz,
+    ch,
+    sh,
+    lv,
+    v,
+    psi,
+    psi_hat,
+    ca,
+    col,
+    centres,
+    widths,
+    p,
+    i,
+    phi,
+):
     """The position-error law of kinds PPC_RL, NO_RL and NO_PPC with scalar inputs.
 
     (w, z, zd): ω, ζ, ζ̇ per axis; (lvx, lvy, lvz) the leader velocity, ch, sh = cos, sin of
@@ -166,14 +233,31 @@ def control_position(kind, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-de
     uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
     uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
     v_cmd, psi_cmd, th_cmd = velocity_command(
-        ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi,
-        p[L.ALONG_MIN, i], p[L.ALONG_MAX, i], p[L.CROSS, i], p[L.VERT, i],
-        p[L.V_MIN, i], p[L.V_MAX, i], p[L.PITCH_MAX, i], p[L.K_V, i] / p[L.ETA_NOM, i])
+        ux,
+        uy,
+        uz,
+        lvx,
+        lvy,
+        lvz,
+        ch,
+        sh,
+        lv,
+        v,
+        psi,
+        p[L.ALONG_MIN, i],
+        p[L.ALONG_MAX, i],
+        p[L.CROSS, i],
+        p[L.VERT, i],
+        p[L.V_MIN, i],
+        p[L.V_MAX, i],
+        p[L.PITCH_MAX, i],
+        p[L.K_V, i] / p[L.ETA_NOM, i],
+    )
     return v_cmd, psi_cmd, th_cmd, s, ee * sa, e0, e1, e2, o0, o1, o2
 
 
 @jit_internal
-def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):  # type: ignore[no-untyped-def]
+def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):
     """UᵀU (m²/s²), U = commanded velocity (v*, ψ*, θ*) minus the leader velocity used."""
     sth, cth = sincos(th_cmd)
     spsi, cpsi = sincos(psi_cmd)
@@ -184,25 +268,51 @@ def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):  # type: ignore[no
 
 
 @jit_internal
-def correction(e, nu, gain, o, w, zd, z, ppc):  # type: ignore[no-untyped-def]
+def correction(e, nu, gain, o, w, zd, z, ppc):
     """One axis of U_p: −ν (gain·e + ½(χ̂_aᵀφ)) plus, with PPC, the feed-forward ω ζ̇/ζ."""
     u = -nu * (gain * e + 0.5 * o)
     return u + w * zd * (1.0 / z) if ppc else u  # 1/ζ: shared with `transform`
 
 
 @jit_internal
-def actuator_limits(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: ignore[no-untyped-def]
-                    rate_limited, p, i, dt):
+def actuator_limits(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th, rate_limited, p, i, dt):
     """Actuator saturation, then (when rate_limited, i.e. after the first step) rate limits
     relative to the previous command (prev_*)."""
-    return limits_scalar(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th, rate_limited,
-                         p[L.CMD_V_MIN, i], p[L.CMD_V_MAX, i], p[L.CMD_PITCH_MAX, i],
-                         p[L.RATE_V, i], p[L.RATE_PSI, i], p[L.RATE_TH, i], dt)
+    return limits_scalar(
+        v_cmd,
+        psi_cmd,
+        th_cmd,
+        prev_v,
+        prev_psi,
+        prev_th,
+        rate_limited,
+        p[L.CMD_V_MIN, i],
+        p[L.CMD_V_MAX, i],
+        p[L.CMD_PITCH_MAX, i],
+        p[L.RATE_V, i],
+        p[L.RATE_PSI, i],
+        p[L.RATE_TH, i],
+        dt,
+    )
 
 
 @jit_internal
-def limits_scalar(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th,  # type: ignore[no-untyped-def]
-                  rate_limited, v_lo, v_hi, pitch_max, rate_v, rate_psi, rate_th, dt):
+def limits_scalar(
+    v_cmd,
+    psi_cmd,
+    th_cmd,
+    prev_v,
+    prev_psi,
+    prev_th,
+    rate_limited,
+    v_lo,
+    v_hi,
+    pitch_max,
+    rate_v,
+    rate_psi,
+    rate_th,
+    dt,
+):
     """`actuator_limits` with the limits as scalars (rows CMD_V_MIN … RATE_TH of P)."""
     v_cmd = min(max(v_cmd, v_lo), v_hi)
     th_cmd = min(max(th_cmd, -pitch_max), pitch_max)

@@ -13,7 +13,7 @@ from ppcrl.core.libm import sin
 
 
 @jit
-def additive(p, i, t):  # type: ignore[no-untyped-def]
+def additive(p, i, t):
     """(l_x, l_y, l_z) at time t (s) for agent column i of P."""
     out0 = p[L.DIST_C, i]
     out1 = p[L.DIST_C + 1, i]
@@ -23,9 +23,12 @@ def additive(p, i, t):  # type: ignore[no-untyped-def]
         j1 = 3 * 1 + m
         j2 = 3 * 2 + m
         out0 += p[L.DIST_A + j0, i] * sin(
-            2.0 * math.pi * p[L.DIST_F + j0, i] * t + p[L.DIST_PH + j0, i])
+            2.0 * math.pi * p[L.DIST_F + j0, i] * t + p[L.DIST_PH + j0, i]
+        )
         out1 += p[L.DIST_A + j1, i] * sin(
-            2.0 * math.pi * p[L.DIST_F + j1, i] * t + p[L.DIST_PH + j1, i])
+            2.0 * math.pi * p[L.DIST_F + j1, i] * t + p[L.DIST_PH + j1, i]
+        )
         out2 += p[L.DIST_A + j2, i] * sin(
-            2.0 * math.pi * p[L.DIST_F + j2, i] * t + p[L.DIST_PH + j2, i])
+            2.0 * math.pi * p[L.DIST_F + j2, i] * t + p[L.DIST_PH + j2, i]
+        )
     return out0, out1, out2

@@ -2,6 +2,7 @@
 
 import hashlib
 from pathlib import Path
+from typing import Any
 
 from numba import njit
 from numba.core import typed_passes, untyped_passes
@@ -9,23 +10,30 @@ from numba.core.compiler import CompilerBase, DefaultPassBuilder
 from numba.core.compiler_machinery import PassManager
 
 #: passes of Numba's nopython pipeline that the core's code has no use for: with-contexts,
-#: closures and `make_function`, `literally`/`literal_unroll`, dead-branch pruning on
-#: literal arguments, dynamic raises, the generic and array-expression rewrites, the
-#: unsupported-feature check and the type annotations made for reports. The core is scalar
-#: code with loops, plain tuples and array indexing; a change that needs one of these fails
-#: to compile (the test suite compiles every function) rather than miscompiling.
+#: closures and `make_function`, `literally`/`literal_unroll`, dynamic raises, the generic
+#: and array-expression rewrites, the unsupported-feature check and the type annotations
+#: made for reports. The core is scalar code with loops, plain tuples and array indexing;
+#: a change that needs one of these fails to compile (the test suite compiles every
+#: function) rather than miscompiling.
+#: Dead-branch pruning stays: it drops the code of a switch a variant has off
+#: (`ppcrl.core.variants`) before it is typed and compiled.
 _UNUSED_PASSES = (
-    untyped_passes.WithLifting, untyped_passes.InlineClosureLikes,
-    untyped_passes.DeadBranchPrune, untyped_passes.GenericRewrites,
-    untyped_passes.RewriteDynamicRaises, untyped_passes.MakeFunctionToJitFunction,
-    untyped_passes.FindLiterallyCalls, untyped_passes.LiteralUnroll,
-    untyped_passes.LiteralPropagationSubPipelinePass, typed_passes.NopythonRewrites,
-    typed_passes.NoPythonSupportedFeatureValidation, typed_passes.AnnotateTypes,
+    untyped_passes.WithLifting,
+    untyped_passes.InlineClosureLikes,
+    untyped_passes.GenericRewrites,
+    untyped_passes.RewriteDynamicRaises,
+    untyped_passes.MakeFunctionToJitFunction,
+    untyped_passes.FindLiterallyCalls,
+    untyped_passes.LiteralUnroll,
+    untyped_passes.LiteralPropagationSubPipelinePass,
+    typed_passes.NopythonRewrites,
+    typed_passes.NoPythonSupportedFeatureValidation,
+    typed_passes.AnnotateTypes,
     typed_passes.DumpParforDiagnostics,
 )
 
 
-class LeanCompiler(CompilerBase):  # type: ignore[misc]
+class LeanCompiler(CompilerBase):  # type: ignore[misc]  # Numba ships no types: a subclass of Any
     """Numba's nopython pipeline without `_UNUSED_PASSES`, for functions with reference
     counting: the same results bit for bit and practically the same machine code (the lane
     loops' instruction counts differ by ± 3), less to compile (docs/performance.md)."""
@@ -42,7 +50,7 @@ class LeanCompiler(CompilerBase):  # type: ignore[misc]
         return [pm]
 
 
-class NoRefcountCompiler(LeanCompiler):  # type: ignore[misc]
+class NoRefcountCompiler(LeanCompiler):  # type: ignore[misc]  # (see LeanCompiler)
     """`LeanCompiler` for functions compiled without reference counting (`_nrt=False`,
     which cannot allocate): also without IR legalization, whose main work is placing the
     variable deletions that reference counting needs (with it, a function with reference
@@ -51,26 +59,49 @@ class NoRefcountCompiler(LeanCompiler):  # type: ignore[misc]
     unused: tuple = (*_UNUSED_PASSES, typed_passes.IRLegalization)
 
 
+def compiled(**options: Any) -> Any:
+    """`numba.njit` with these options. Numba's type stubs do not know its private options
+    (`_nrt`, `forceinline`, `no_cpython_wrapper`, `pipeline_class`), hence the one ignore."""
+    return njit(**options)  # type: ignore[call-overload]
+
+
 #: Decorator for scalar core functions: compiled, cached across processes, inlinable.
 #: error_model="numpy": a float division by zero gives inf/nan (caught by the kernel's
 #: divergence check) instead of raising, which keeps branches out of the inner loop.
-jit = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
-           pipeline_class=LeanCompiler)
+jit = compiled(
+    cache=True, fastmath=False, nogil=True, error_model="numpy", pipeline_class=LeanCompiler
+)
 
 #: The same without reference counting (Numba's `_nrt=False`) and always inlined into the
 #: caller (LLVM alwaysinline): for functions that allocate nothing and sit in a kernel's
 #: inner loop. Inlined scalar callees are what lets LLVM vectorize the tile kernel's lane
 #: loops; without reference counting, array arguments cost no atomic operations (on
 #: counters shared by all threads). Callable from Python (the equations users call).
-jit_inline = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
-                  _nrt=False, forceinline=True, pipeline_class=NoRefcountCompiler)
+jit_inline = compiled(
+    cache=True,
+    fastmath=False,
+    nogil=True,
+    error_model="numpy",
+    _nrt=False,
+    forceinline=True,
+    pipeline_class=NoRefcountCompiler,
+)
 
 #: `jit_inline` for internal helpers that only compiled code calls: no CPython or C
 #: wrapper is generated, which takes about a fifth off a cold compile (≈ 25 functions).
 #: From Python, call their `.py_func`.
-jit_internal = njit(cache=True, fastmath=False, nogil=True, error_model="numpy",  # type: ignore[call-overload]
-                    _nrt=False, forceinline=True, no_cpython_wrapper=True,
-                    no_cfunc_wrapper=True, pipeline_class=NoRefcountCompiler)
+jit_internal = compiled(
+    cache=True,
+    fastmath=False,
+    nogil=True,
+    error_model="numpy",
+    _nrt=False,
+    forceinline=True,
+    no_cpython_wrapper=True,
+    no_cfunc_wrapper=True,
+    pipeline_class=NoRefcountCompiler,
+)
+
 
 def _install_core_cache_stamp() -> None:
     """Make every cached core function depend on all of `ppcrl.core`'s sources.
@@ -97,17 +128,17 @@ def _install_core_cache_stamp() -> None:
             return stamp
 
         @classmethod
-        def from_function(cls, py_func, py_file):  # type: ignore[no-untyped-def]
+        def from_function(cls, py_func, py_file):
             if Path(py_file).resolve().parent != core:
                 return None
-            return super().from_function(py_func, py_file)  # type: ignore[misc]
+            return super().from_function(py_func, py_file)  # type: ignore[misc]  # mixin: the locator is the next base
 
     try:
         bases = [caching.UserProvidedCacheLocator, caching.InTreeCacheLocator]
         classes = [type(f"Core{b.__name__}", (_CoreStamp, b), {}) for b in bases]
         locs = caching.CacheImpl._locator_classes
         if not any(getattr(c, "__name__", "").startswith("Core") for c in locs):
-            locs[:0] = classes  # type: ignore[assignment]
+            locs[:0] = classes  # type: ignore[assignment]  # Numba's list of locator classes
     except AttributeError:  # pragma: no cover - another Numba layout
         return
 

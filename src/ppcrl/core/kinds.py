@@ -22,4 +22,8 @@ KIND_HELP = " | ".join(KINDS)
 
 #: per variant: (PPC on, RL on) for the position-error law; None for a law of its own
 SWITCHES: dict[int, tuple[bool, bool] | None] = {
-    PPC_RL: (True, True), NO_RL: (True, False), NO_PPC: (False, True), LITERAL: None}
+    PPC_RL: (True, True),
+    NO_RL: (True, False),
+    NO_PPC: (False, True),
+    LITERAL: None,
+}

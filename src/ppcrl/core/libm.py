@@ -18,17 +18,30 @@ inputs, sin/cos |x| < 1e5 rad (reduction by π/2 in three parts), asin |x| ≤ 1
 import math
 import struct
 from fractions import Fraction
+from typing import Any
 
-from numba import njit
 from numba import types as nbt
 from numba.extending import intrinsic, overload
 
-from ppcrl.core.jit import NoRefcountCompiler
+from ppcrl.core.jit import NoRefcountCompiler, compiled
 
 #: scalar, inlined into every caller (LLVM alwaysinline), no reference counting, no
 #: Python wrapper (compiled code calls these; from Python, call `.py_func`)
-_fjit = njit(cache=True, nogil=True, error_model="numpy", forceinline=True, _nrt=False,  # type: ignore[call-overload]
-             no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=NoRefcountCompiler)
+#: Numba's decorators untyped: their stubs take neither `jit_options` nor the call that an
+#: intrinsic's typing signature implies
+_overload: Any = overload
+_intrinsic: Any = intrinsic
+
+_fjit = compiled(
+    cache=True,
+    nogil=True,
+    error_model="numpy",
+    forceinline=True,
+    _nrt=False,
+    no_cpython_wrapper=True,
+    no_cfunc_wrapper=True,
+    pipeline_class=NoRefcountCompiler,
+)
 
 
 def f64_from_bits(i: int) -> float:
@@ -41,32 +54,34 @@ def f64_to_bits(x: float) -> int:
     return int(struct.unpack("<q", struct.pack("<d", float(x)))[0])
 
 
-@intrinsic
-def _i2f(typingctx, i):  # type: ignore[no-untyped-def]
+@_intrinsic
+def _i2f(typingctx, i):
     from llvmlite import ir
 
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, sig, args):
         return builder.bitcast(args[0], ir.DoubleType())
+
     return nbt.float64(nbt.int64), codegen
 
 
-@intrinsic
-def _f2i(typingctx, x):  # type: ignore[no-untyped-def]
+@_intrinsic
+def _f2i(typingctx, x):
     from llvmlite import ir
 
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, sig, args):
         return builder.bitcast(args[0], ir.IntType(64))
+
     return nbt.int64(nbt.float64), codegen
 
 
-@overload(f64_from_bits, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _ol_from_bits(i):  # type: ignore[no-untyped-def]
-    return lambda i: _i2f(i)  # type: ignore[call-arg]
+@_overload(f64_from_bits, jit_options={"cache": True})
+def _ol_from_bits(i):
+    return lambda i: _i2f(i)
 
 
-@overload(f64_to_bits, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _ol_to_bits(x):  # type: ignore[no-untyped-def]
-    return lambda x: _f2i(x)  # type: ignore[call-arg]
+@_overload(f64_to_bits, jit_options={"cache": True})
+def _ol_to_bits(x):
+    return lambda x: _f2i(x)
 
 
 def fma(x: float, y: float, z: float) -> float:
@@ -84,16 +99,17 @@ def fma(x: float, y: float, z: float) -> float:
         return math.copysign(math.inf, exact)
 
 
-@intrinsic
-def _fma(typingctx, x, y, z):  # type: ignore[no-untyped-def]
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+@_intrinsic
+def _fma(typingctx, x, y, z):
+    def codegen(context, builder, sig, args):
         return builder.fma(*args)
+
     return nbt.float64(nbt.float64, nbt.float64, nbt.float64), codegen
 
 
-@overload(fma, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _ol_fma(x, y, z):  # type: ignore[no-untyped-def]
-    return lambda x, y, z: _fma(x, y, z)  # type: ignore[call-arg]
+@_overload(fma, jit_options={"cache": True})
+def _ol_fma(x, y, z):
+    return lambda x, y, z: _fma(x, y, z)
 
 
 _SHIFT = 6755399441055744.0  # 1.5·2^52: (x + _SHIFT) − _SHIFT rounds x to an integer
@@ -121,7 +137,7 @@ _ONE = 0x3FF0000000000000
 
 
 @_fjit
-def exp(x):  # type: ignore[no-untyped-def]
+def exp(x):
     """e^x."""
     x = -1400.0 if x < -1400.0 else x  # NaN passes both clamps
     x = 1400.0 if x > 1400.0 else x
@@ -146,7 +162,7 @@ def exp(x):  # type: ignore[no-untyped-def]
 
 
 @_fjit
-def log(x):  # type: ignore[no-untyped-def]
+def log(x):
     """Natural logarithm (positive normal x; 0 → −inf, x < 0 or NaN → NaN)."""
     bits = f64_to_bits(x)
     e = (bits >> 52) - 1023
@@ -174,7 +190,7 @@ def log(x):  # type: ignore[no-untyped-def]
 
 
 _TWO_OVER_PI = 6.36619772367581382433e-01
-_PIO2_1 = 1.57079632673412561417e+00  # first 33 bits of π/2
+_PIO2_1 = 1.57079632673412561417e00  # first 33 bits of π/2
 _PIO2_2 = 6.07710050630396597660e-11  # next 33 bits
 _PIO2_3 = 2.02226624871116645580e-21  # next 33 bits
 _S1 = -1.66666666666666324348e-01
@@ -192,7 +208,7 @@ _C6 = -1.13596475577881948265e-11
 
 
 @_fjit
-def sincos(x):  # type: ignore[no-untyped-def]
+def sincos(x):
     """(sin x, cos x) for |x| < 1e5."""
     nf = (x * _TWO_OVER_PI + _SHIFT) - _SHIFT
     r = ((x - nf * _PIO2_1) - nf * _PIO2_2) - nf * _PIO2_3
@@ -215,14 +231,14 @@ def sincos(x):  # type: ignore[no-untyped-def]
 
 
 @_fjit
-def sin(x):  # type: ignore[no-untyped-def]
+def sin(x):
     """sin x for |x| < 1e5."""
     s, _ = sincos(x)
     return s
 
 
 @_fjit
-def cos(x):  # type: ignore[no-untyped-def]
+def cos(x):
     """cos x for |x| < 1e5."""
     _, c = sincos(x)
     return c
@@ -242,14 +258,14 @@ _AT10 = 1.62858201153657823623e-02
 _TAN_PI_8 = 0.41421356237309503
 _PIO4_HI = 7.85398163397448278999e-01
 _PIO4_LO = 3.06161699786838301793e-17
-_PIO2_HI = 1.57079632679489655800e+00
+_PIO2_HI = 1.57079632679489655800e00
 _PIO2_LO = 6.12323399573676603587e-17
-_PI_HI = 3.14159265358979311600e+00
+_PI_HI = 3.14159265358979311600e00
 _PI_LO = 1.22464679914735317720e-16
 
 
 @_fjit
-def atan2(y, x):  # type: ignore[no-untyped-def]
+def atan2(y, x):
     """atan2(y, x) in (−π, π] (no special handling of signed zeros or infinities)."""
     ax = abs(x)
     ay = abs(y)
@@ -272,6 +288,6 @@ def atan2(y, x):  # type: ignore[no-untyped-def]
 
 
 @_fjit
-def asin(x):  # type: ignore[no-untyped-def]
+def asin(x):
     """arcsin x for |x| ≤ 1."""
     return atan2(x, math.sqrt((1.0 - x) * (1.0 + x)))

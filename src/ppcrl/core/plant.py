@@ -17,7 +17,7 @@ from ppcrl.core.libm import sincos
 
 
 @jit_inline
-def follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et):  # type: ignore[no-untyped-def]
+def follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et):
     """(ẋ, ẏ, ż, v̇, ψ̇, θ̇) without disturbance for command (vc, pc, tc) and rates η."""
     sth, cth = sincos(th)
     spsi, cpsi = sincos(psi)
@@ -32,17 +32,21 @@ def follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et):  # type: ignore[no-untyped
 
 
 @jit_inline
-def follower_rk4(x, y, z, v, psi, th, vc, pc, tc, ev, ep, et, dt,  # type: ignore[no-untyped-def]
-                 d0x, d0y, d0z, dmx, dmy, dmz, d1x, d1y, d1z):
+def follower_rk4(
+    x, y, z, v, psi, th, vc, pc, tc, ev, ep, et, dt, d0x, d0y, d0z, dmx, dmy, dmz, d1x, d1y, d1z
+):
     """One RK4 step of (1)–(2); d0, dm, d1 are the disturbance at t, t + dt/2, t + dt."""
     h = 0.5 * dt
     a0, a1, a2, a3, a4, a5 = follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et)
-    b0, b1, b2, b3, b4, b5 = follower_rhs(v + h * a3, psi + h * a4, th + h * a5,
-                                          vc, pc, tc, ev, ep, et)
-    c0, c1, c2, c3, c4, c5 = follower_rhs(v + h * b3, psi + h * b4, th + h * b5,
-                                          vc, pc, tc, ev, ep, et)
-    e0, e1, e2, e3, e4, e5 = follower_rhs(v + dt * c3, psi + dt * c4, th + dt * c5,
-                                          vc, pc, tc, ev, ep, et)
+    b0, b1, b2, b3, b4, b5 = follower_rhs(
+        v + h * a3, psi + h * a4, th + h * a5, vc, pc, tc, ev, ep, et
+    )
+    c0, c1, c2, c3, c4, c5 = follower_rhs(
+        v + h * b3, psi + h * b4, th + h * b5, vc, pc, tc, ev, ep, et
+    )
+    e0, e1, e2, e3, e4, e5 = follower_rhs(
+        v + dt * c3, psi + dt * c4, th + dt * c5, vc, pc, tc, ev, ep, et
+    )
     w = dt / 6.0
     return (
         x + w * (a0 + d0x + 2.0 * (b0 + c0 + 2.0 * dmx) + e0 + d1x),
@@ -55,7 +59,7 @@ def follower_rk4(x, y, z, v, psi, th, vc, pc, tc, ev, ep, et, dt,  # type: ignor
 
 
 @jit_inline
-def leader_rhs(v, psi, th, v_tgt, rate, th_tgt, kv, kth):  # type: ignore[no-untyped-def]
+def leader_rhs(v, psi, th, v_tgt, rate, th_tgt, kv, kth):
     """(ṙ_x, ṙ_y, ṙ_z, v̇_r, ψ̇_r, θ̇_r) of the virtual leader, eq. (3)."""
     sth, cth = sincos(th)
     spsi, cpsi = sincos(psi)
@@ -70,16 +74,19 @@ def leader_rhs(v, psi, th, v_tgt, rate, th_tgt, kv, kth):  # type: ignore[no-unt
 
 
 @jit_inline
-def leader_rk4(x, y, z, v, psi, th, v_tgt, rate, th_tgt, kv, kth, dt):  # type: ignore[no-untyped-def]
+def leader_rk4(x, y, z, v, psi, th, v_tgt, rate, th_tgt, kv, kth, dt):
     """One RK4 step of the leader with its segment targets held."""
     h = 0.5 * dt
     a0, a1, a2, a3, a4, a5 = leader_rhs(v, psi, th, v_tgt, rate, th_tgt, kv, kth)
-    b0, b1, b2, b3, b4, b5 = leader_rhs(v + h * a3, psi + h * a4, th + h * a5,
-                                        v_tgt, rate, th_tgt, kv, kth)
-    c0, c1, c2, c3, c4, c5 = leader_rhs(v + h * b3, psi + h * b4, th + h * b5,
-                                        v_tgt, rate, th_tgt, kv, kth)
-    e0, e1, e2, e3, e4, e5 = leader_rhs(v + dt * c3, psi + dt * c4, th + dt * c5,
-                                        v_tgt, rate, th_tgt, kv, kth)
+    b0, b1, b2, b3, b4, b5 = leader_rhs(
+        v + h * a3, psi + h * a4, th + h * a5, v_tgt, rate, th_tgt, kv, kth
+    )
+    c0, c1, c2, c3, c4, c5 = leader_rhs(
+        v + h * b3, psi + h * b4, th + h * b5, v_tgt, rate, th_tgt, kv, kth
+    )
+    e0, e1, e2, e3, e4, e5 = leader_rhs(
+        v + dt * c3, psi + dt * c4, th + dt * c5, v_tgt, rate, th_tgt, kv, kth
+    )
     w = dt / 6.0
     return (
         x + w * (a0 + 2.0 * (b0 + c0) + e0),

@@ -32,8 +32,7 @@ def node_gain(width: float) -> float:
 
 
 @jit_internal
-def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float,
-          gain: float) -> float:
+def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float, gain: float) -> float:
     """φ_j for d = 3: one node with centre (c0, c1, c2) and gain g_j = `node_gain(b_j)`."""
     d2 = 0.0
     dk = e0 - c0
@@ -46,8 +45,9 @@ def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float,
 
 
 @jit_internal
-def basis3(e0: float, e1: float, e2: float, centres: np.ndarray, widths: np.ndarray,
-           out: np.ndarray) -> float:
+def basis3(
+    e0: float, e1: float, e2: float, centres: np.ndarray, widths: np.ndarray, out: np.ndarray
+) -> float:
     """`basis` for d = 3 with e given as scalars (the same sums in the same order)."""
     s = 0.0
     for j in range(centres.shape[0]):

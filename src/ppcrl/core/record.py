@@ -92,14 +92,39 @@ N_GAIN = _n("gain")
 NB = _n.size
 
 #: (record row, row of P) of the parameters copied as they are
-COPIED = ((OFF, L.OFF), (OFF + 1, L.OFF + 1), (OFF + 2, L.OFF + 2), (MU0, L.MU0),
-          (MU0 + 1, L.MU0 + 1), (MU0 + 2, L.MU0 + 2), (ETA, L.ETA), (ETA + 1, L.ETA + 1),
-          (ETA + 2, L.ETA + 2), (ETA_NOM, L.ETA_NOM), (ETA_NOM + 1, L.ETA_NOM + 1),
-          (ETA_NOM + 2, L.ETA_NOM + 2), (MU_INF, L.MU_INF), (RHO, L.RHO), (GC, L.GAIN_C),
-          (GB, L.GAIN_B), (KA, L.K_A), (KC, L.K_C), (VMIN, L.V_MIN), (VMAX, L.V_MAX),
-          (PMAX, L.PITCH_MAX), (AMIN, L.ALONG_MIN), (AMAX, L.ALONG_MAX), (CRS, L.CROSS),
-          (VRT, L.VERT), (CVMIN, L.CMD_V_MIN), (CVMAX, L.CMD_V_MAX),
-          (CPMAX, L.CMD_PITCH_MAX), (RV, L.RATE_V), (RPSI, L.RATE_PSI), (RTH, L.RATE_TH))
+COPIED = (
+    (OFF, L.OFF),
+    (OFF + 1, L.OFF + 1),
+    (OFF + 2, L.OFF + 2),
+    (MU0, L.MU0),
+    (MU0 + 1, L.MU0 + 1),
+    (MU0 + 2, L.MU0 + 2),
+    (ETA, L.ETA),
+    (ETA + 1, L.ETA + 1),
+    (ETA + 2, L.ETA + 2),
+    (ETA_NOM, L.ETA_NOM),
+    (ETA_NOM + 1, L.ETA_NOM + 1),
+    (ETA_NOM + 2, L.ETA_NOM + 2),
+    (MU_INF, L.MU_INF),
+    (RHO, L.RHO),
+    (GC, L.GAIN_C),
+    (GB, L.GAIN_B),
+    (KA, L.K_A),
+    (KC, L.K_C),
+    (VMIN, L.V_MIN),
+    (VMAX, L.V_MAX),
+    (PMAX, L.PITCH_MAX),
+    (AMIN, L.ALONG_MIN),
+    (AMAX, L.ALONG_MAX),
+    (CRS, L.CROSS),
+    (VRT, L.VERT),
+    (CVMIN, L.CMD_V_MIN),
+    (CVMAX, L.CMD_V_MAX),
+    (CPMAX, L.CMD_PITCH_MAX),
+    (RV, L.RATE_V),
+    (RPSI, L.RATE_PSI),
+    (RTH, L.RATE_TH),
+)
 
 
 def rows(nodes: int) -> int:

@@ -4,8 +4,7 @@ from ppcrl.core.jit import jit_internal
 
 
 @jit_internal
-def error_terms(w0, w1, w2, m0, m1, m2, z0, z1, z2,  # type: ignore[no-untyped-def]
-                e0, e1, e2, mu_inf, rmax, rmax_m):
+def error_terms(w0, w1, w2, m0, m1, m2, z0, z1, z2, e0, e1, e2, mu_inf, rmax, rmax_m):
     """Sums over the three axes of one sample's ω², |ω|, e², |e|, q², |q| (q = ω/ζ).
 
     w: true position error (m), m: the error the controller measured (m), z: funnel ζ (m),

@@ -16,8 +16,11 @@ A step of follower i at sample k (t = k dt) is, in order:
 
 Every function reads and writes the record at `buf[p + ROW*s]` (s the row stride: the
 tile's lane count, or 1), calls the core's scalar functions in a fixed order and is
-inlined into its driver's loop, so every driver computes the same bits. `nn` (RBF nodes),
-`faults` and `literal` are compile-time constants of the driver that inlines them.
+inlined into its driver's loop, so every driver computes the same bits. `NN` (RBF
+nodes), `FAULTS` and `LITERAL` are compile-time constants: each compiled variant of the
+driver (`ppcrl.core.variants`) compiles its own copy of these functions with its values,
+so the loops over nodes unroll
+and the code of a switch that is off is never compiled.
 """
 
 import math
@@ -108,9 +111,26 @@ from ppcrl.core.record import (
 from ppcrl.core.rng import normal, uniform
 from ppcrl.core.sample import error_terms
 
+#: compile-time constants of a variant (defaults; `ppcrl.core.variants` sets them per copy)
+NN = 7
+FAULTS = False
+LITERAL = False
+
+#: the functions a variant copies, callees before callers
+FUNCTIONS = (
+    "measure",
+    "_literal_law",
+    "_position_law",
+    "_accumulate",
+    "control",
+    "learn",
+    "plant_step",
+    "log_sample",
+)
+
 
 @jit_internal
-def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):  # type: ignore[no-untyped-def]
+def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
     """Step 1 with faults: leader packet, measured position and disturbance of agent i
     (column of the batch arrays) of run r into its record.
 
@@ -198,7 +218,7 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):  # type: 
 
 
 @jit_internal
-def _literal_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2):  # type: ignore[no-untyped-def]
+def _literal_law(buf, p, s, w0, w1, w2, z0, z1, z2):
     """Law (22) as printed on ξ = [ω; Δφ] with the leader feed-forward (kind literal), the
     basis on the 6-vector e with centres [c_j, c_j]. Fills φ and returns
     (v*, ψ*, θ*, s, Ψ̂ drive, e_x, e_y, e_z, (χ̂_aᵀφ)_x, _y, _z)."""
@@ -214,7 +234,7 @@ def _literal_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2):  # type: ignore[no-unty
     e4, nu31, _ = transform(wrap(buf[p + PSI * s] - l4), z1)
     e5, nu32, _ = transform(buf[p + TH * s] - l5, z2)
     ss = 0.0
-    for j in range(nn):
+    for j in range(NN):
         q = p + (NODES + NB * j) * s
         c0 = buf[q + (N_CENTRE) * s]
         c1 = buf[q + (N_CENTRE + 1) * s]
@@ -246,7 +266,7 @@ def _literal_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2):  # type: ignore[no-unty
     o0 = 0.0
     o1 = 0.0
     o2 = 0.0
-    for j in range(nn):
+    for j in range(NN):
         q = p + (NODES + NB * j) * s
         f = buf[q + N_PHI * s]
         o0 += buf[q + N_ACTOR * s] * f
@@ -262,7 +282,7 @@ def _literal_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2):  # type: ignore[no-unty
 
 
 @jit_internal
-def _position_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):  # type: ignore[no-untyped-def]
+def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
     """The working design of (22) (kinds ppc-rl, no-rl, no-ppc; `ppcrl.core.controller`):
     U_p = −ν ⊙ (c e + e Ψ̂ ‖φ‖²/(2a²) + ½ χ̂_aᵀφ) + ω ζ̇/ζ, saturated in the leader's frame
     and turned into (v*, ψ*, θ*). Fills φ and returns (v*, ψ*, θ*, s, Ψ̂ drive,
@@ -281,10 +301,17 @@ def _position_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):  # type
     o0 = 0.0
     o1 = 0.0
     o2 = 0.0
-    for j in range(nn):
+    for j in range(NN):
         q = p + (NODES + NB * j) * s
-        f = node3(e0, e1, e2, buf[q + N_CENTRE * s], buf[q + (N_CENTRE + 1) * s],
-                  buf[q + (N_CENTRE + 2) * s], buf[q + N_GAIN * s])
+        f = node3(
+            e0,
+            e1,
+            e2,
+            buf[q + N_CENTRE * s],
+            buf[q + (N_CENTRE + 1) * s],
+            buf[q + (N_CENTRE + 2) * s],
+            buf[q + N_GAIN * s],
+        )
         buf[q + N_PHI * s] = f
         ss += f * f
         o0 += buf[q + N_ACTOR * s] * f
@@ -301,24 +328,40 @@ def _position_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):  # type
     uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
     uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
     v_cmd, psi_cmd, th_cmd = velocity_command(
-        ux, uy, uz, buf[p + LVX * s], buf[p + LVY * s], buf[p + LVZ * s], buf[p + CH * s],
-        buf[p + SH * s], buf[p + (LEAD + 3) * s], buf[p + V * s], buf[p + PSI * s],
-        buf[p + AMIN * s], buf[p + AMAX * s], buf[p + CRS * s], buf[p + VRT * s],
-        buf[p + VMIN * s], buf[p + VMAX * s], buf[p + PMAX * s], buf[p + KVE * s])
+        ux,
+        uy,
+        uz,
+        buf[p + LVX * s],
+        buf[p + LVY * s],
+        buf[p + LVZ * s],
+        buf[p + CH * s],
+        buf[p + SH * s],
+        buf[p + (LEAD + 3) * s],
+        buf[p + V * s],
+        buf[p + PSI * s],
+        buf[p + AMIN * s],
+        buf[p + AMAX * s],
+        buf[p + CRS * s],
+        buf[p + VRT * s],
+        buf[p + VMIN * s],
+        buf[p + VMAX * s],
+        buf[p + PMAX * s],
+        buf[p + KVE * s],
+    )
     return (v_cmd, psi_cmd, th_cmd, ss, ee * sa, e0, e1, e2, o0, o1, o2, et0, et1, et2)
 
 
 @jit_internal
-def control(buf, p, s, t, kf, rate_limited, steady, dt, nn, faults, literal):  # type: ignore[no-untyped-def]
+def control(buf, p, s, t, kf, rate_limited, steady, dt):
     """Step 2: funnel, law, actuator limits, U, V and the metrics of sample kf (float k).
 
-    faults: the controller's inputs are the measured position (rows MEAS) and the packet,
-    and the metrics use the true error (rows X…, TRUE_LEAD); without, they are the same.
+    With FAULTS the controller's inputs are the measured position (rows MEAS) and the
+    packet, and the metrics use the true error (rows X…, TRUE_LEAD); without, they agree.
     """
     rho = buf[p + RHO * s]
     mu_inf = buf[p + MU_INF * s]
     ex = exp(-rho * t)
-    if faults:
+    if FAULTS:
         mx = buf[p + MEAS * s]
         my = buf[p + (MEAS + 1) * s]
         mz = buf[p + (MEAS + 2) * s]
@@ -339,24 +382,39 @@ def control(buf, p, s, t, kf, rate_limited, steady, dt, nn, faults, literal):  #
     dmu = (buf[p + (MU0 + 2) * s] - mu_inf) * ex
     z2 = dmu + mu_inf
     zd2 = -rho * dmu
-    if literal:
+    if LITERAL:
         v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2 = _literal_law(
-            buf, p, s, nn, w0, w1, w2, z0, z1, z2)
+            buf, p, s, w0, w1, w2, z0, z1, z2
+        )
         et0 = e0
         et1 = e1
         et2 = e2
     else:
-        (v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2, et0, et1,
-         et2) = _position_law(buf, p, s, nn, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2)
+        (v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2, et0, et1, et2) = _position_law(
+            buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2
+        )
     v_cmd, psi_cmd, th_cmd = limits_scalar(
-        v_cmd, psi_cmd, th_cmd, buf[p + VC * s], buf[p + PC * s], buf[p + TC * s],
-        rate_limited, buf[p + CVMIN * s], buf[p + CVMAX * s], buf[p + CPMAX * s],
-        buf[p + RV * s], buf[p + RPSI * s], buf[p + RTH * s], dt)
+        v_cmd,
+        psi_cmd,
+        th_cmd,
+        buf[p + VC * s],
+        buf[p + PC * s],
+        buf[p + TC * s],
+        rate_limited,
+        buf[p + CVMIN * s],
+        buf[p + CVMAX * s],
+        buf[p + CPMAX * s],
+        buf[p + RV * s],
+        buf[p + RPSI * s],
+        buf[p + RTH * s],
+        dt,
+    )
     buf[p + VC * s] = v_cmd
     buf[p + PC * s] = psi_cmd
     buf[p + TC * s] = th_cmd
-    uu = velocity_error_sq(v_cmd, psi_cmd, th_cmd, buf[p + LVX * s], buf[p + LVY * s],
-                           buf[p + LVZ * s])
+    uu = velocity_error_sq(
+        v_cmd, psi_cmd, th_cmd, buf[p + LVX * s], buf[p + LVY * s], buf[p + LVZ * s]
+    )
     vcost = e0 * e0 + e1 * e1 + e2 * e2 + uu
     buf[p + SS * s] = ss
     buf[p + O * s] = o0
@@ -372,7 +430,7 @@ def control(buf, p, s, t, kf, rate_limited, steady, dt, nn, faults, literal):  #
     buf[p + (E + 1) * s] = e1
     buf[p + (E + 2) * s] = e2
     # metrics on the true error and its transform (the controller's when nothing differs)
-    if faults:
+    if FAULTS:
         wt0 = buf[p + X * s] - buf[p + TRUE_LEAD * s] - buf[p + OFF * s]
         wt1 = buf[p + Y * s] - buf[p + (TRUE_LEAD + 1) * s] - buf[p + (OFF + 1) * s]
         wt2 = buf[p + Z * s] - buf[p + (TRUE_LEAD + 2) * s] - buf[p + (OFF + 2) * s]
@@ -386,17 +444,50 @@ def control(buf, p, s, t, kf, rate_limited, steady, dt, nn, faults, literal):  #
     buf[p + W * s] = wt0
     buf[p + (W + 1) * s] = wt1
     buf[p + (W + 2) * s] = wt2
-    _accumulate(buf, p + ACC * s, s, kf, steady, wt0, wt1, wt2, w0, w1, w2, z0, z1, z2,
-                et0, et1, et2, mu_inf)
+    _accumulate(
+        buf,
+        p + ACC * s,
+        s,
+        kf,
+        steady,
+        wt0,
+        wt1,
+        wt2,
+        w0,
+        w1,
+        w2,
+        z0,
+        z1,
+        z2,
+        et0,
+        et1,
+        et2,
+        mu_inf,
+    )
 
 
 @jit_internal
-def _accumulate(buf, a, s, kf, steady, wt0, wt1, wt2, w0, w1, w2, z0, z1, z2,  # type: ignore[no-untyped-def]
-                et0, et1, et2, mu_inf):
+def _accumulate(
+    buf, a, s, kf, steady, wt0, wt1, wt2, w0, w1, w2, z0, z1, z2, et0, et1, et2, mu_inf
+):
     """The metric sums of one sample into the accumulator rows starting at a."""
     w2s, was, e2s, eas, q2s, qas, rmax, rmax_m, viol, bad = error_terms(
-        wt0, wt1, wt2, w0, w1, w2, z0, z1, z2, et0, et1, et2, mu_inf,
-        buf[a + L.A_MAX_RATIO * s], buf[a + L.A_MAX_RATIO_MEAS * s])
+        wt0,
+        wt1,
+        wt2,
+        w0,
+        w1,
+        w2,
+        z0,
+        z1,
+        z2,
+        et0,
+        et1,
+        et2,
+        mu_inf,
+        buf[a + L.A_MAX_RATIO * s],
+        buf[a + L.A_MAX_RATIO_MEAS * s],
+    )
     buf[a + L.A_MAX_RATIO * s] = rmax
     buf[a + L.A_MAX_RATIO_MEAS * s] = rmax_m
     buf[a + L.A_W2 * s] += w2s
@@ -421,14 +512,15 @@ def _accumulate(buf, a, s, kf, steady, wt0, wt1, wt2, w0, w1, w2, z0, z1, z2,  #
 
 
 @jit_internal
-def learn(buf, p, s, dt, nn):  # type: ignore[no-untyped-def]
+def learn(buf, p, s, dt):
     """Step 4a: energy and cost integrals, adaptive law (28) and the exact learning step
     of laws (21), (23) for φ held (`ppcrl.core.actor_critic`)."""
     a = p + ACC * s
     buf[a + L.A_ENERGY * s] += buf[p + UU * s] * dt
     buf[a + L.A_COST * s] += buf[p + VCOST * s] * dt
-    buf[p + PH * s] = adaptive_step(buf[p + PH * s], buf[p + DRIVE * s], buf[p + GB * s], dt,
-                                    buf[p + DECAY * s])
+    buf[p + PH * s] = adaptive_step(
+        buf[p + PH * s], buf[p + DRIVE * s], buf[p + GB * s], dt, buf[p + DECAY * s]
+    )
     ss = buf[p + SS * s]
     move = not ss <= 0.0
     ea, ec, inv = learn_factors(ss, buf[p + KA * s], buf[p + KC * s], dt)
@@ -438,7 +530,7 @@ def learn(buf, p, s, dt, nn):  # type: ignore[no-untyped-def]
     c0 = 0.0
     c1 = 0.0
     c2 = 0.0
-    for j in range(nn):
+    for j in range(NN):
         q = p + (NODES + NB * j) * s
         f = buf[q + N_PHI * s]
         a0 += f * buf[q + N_ACTOR * s]
@@ -450,7 +542,7 @@ def learn(buf, p, s, dt, nn):  # type: ignore[no-untyped-def]
     da0, dc0 = _learn_delta(a0, c0, inv, ea, ec)
     da1, dc1 = _learn_delta(a1, c1, inv, ea, ec)
     da2, dc2 = _learn_delta(a2, c2, inv, ea, ec)
-    for j in range(nn):
+    for j in range(NN):
         q = p + (NODES + NB * j) * s
         f = buf[q + N_PHI * s]
         for c in range(3):
@@ -463,17 +555,34 @@ def learn(buf, p, s, dt, nn):  # type: ignore[no-untyped-def]
 
 
 @jit_internal
-def plant_step(buf, p, s, dt, d0, dm, d1):  # type: ignore[no-untyped-def]
+def plant_step(buf, p, s, dt, d0, dm, d1):
     """Step 4b, the first-order plant: one RK4 step of (1)–(2) with the command (rows
     VC, PC, TC) held and the disturbance at rows d0, dm, d1 (t, t + dt/2, t + dt); then
     the finiteness probe (state and Ψ̂) into row FIN."""
     nx, ny, nz, nv, npsi, nth = follower_rk4(
-        buf[p + X * s], buf[p + Y * s], buf[p + Z * s], buf[p + V * s], buf[p + PSI * s],
-        buf[p + TH * s], buf[p + VC * s], buf[p + PC * s], buf[p + TC * s],
-        buf[p + ETA * s], buf[p + (ETA + 1) * s], buf[p + (ETA + 2) * s], dt,
-        buf[p + d0 * s], buf[p + (d0 + 1) * s], buf[p + (d0 + 2) * s],
-        buf[p + dm * s], buf[p + (dm + 1) * s], buf[p + (dm + 2) * s],
-        buf[p + d1 * s], buf[p + (d1 + 1) * s], buf[p + (d1 + 2) * s])
+        buf[p + X * s],
+        buf[p + Y * s],
+        buf[p + Z * s],
+        buf[p + V * s],
+        buf[p + PSI * s],
+        buf[p + TH * s],
+        buf[p + VC * s],
+        buf[p + PC * s],
+        buf[p + TC * s],
+        buf[p + ETA * s],
+        buf[p + (ETA + 1) * s],
+        buf[p + (ETA + 2) * s],
+        dt,
+        buf[p + d0 * s],
+        buf[p + (d0 + 1) * s],
+        buf[p + (d0 + 2) * s],
+        buf[p + dm * s],
+        buf[p + (dm + 1) * s],
+        buf[p + (dm + 2) * s],
+        buf[p + d1 * s],
+        buf[p + (d1 + 1) * s],
+        buf[p + (d1 + 2) * s],
+    )
     buf[p + X * s] = nx
     buf[p + Y * s] = ny
     buf[p + Z * s] = nz
@@ -484,7 +593,7 @@ def plant_step(buf, p, s, dt, d0, dm, d1):  # type: ignore[no-untyped-def]
 
 
 @jit_internal
-def log_sample(buf, p, s, nn, LOG, j, i):  # type: ignore[no-untyped-def]
+def log_sample(buf, p, s, LOG, j, i):
     """Step 3: sample j of the time series of agent i (LOG rows of `ppcrl.core.layout`)."""
     for c in range(6):
         LOG[j, L.LOG_STATE + c, i] = buf[p + (X + c) * s]
@@ -493,7 +602,7 @@ def log_sample(buf, p, s, nn, LOG, j, i):  # type: ignore[no-untyped-def]
     LOG[j, L.LOG_CMD + 2, i] = buf[p + TC * s]
     na = 0.0
     nc = 0.0
-    for jj in range(nn):
+    for jj in range(NN):
         q = p + (NODES + NB * jj) * s
         sa = 0.0
         sc = 0.0
@@ -505,7 +614,7 @@ def log_sample(buf, p, s, nn, LOG, j, i):  # type: ignore[no-untyped-def]
             sa += wa
             sc += wc
         LOG[j, L.NLOG_FIXED + jj, i] = sa / 3.0
-        LOG[j, L.NLOG_FIXED + nn + jj, i] = sc / 3.0
+        LOG[j, L.NLOG_FIXED + NN + jj, i] = sc / 3.0
     for c in range(3):
         LOG[j, L.LOG_OMEGA + c, i] = buf[p + (W + c) * s]
         LOG[j, L.LOG_ZETA + c, i] = buf[p + (ZE + c) * s]

@@ -82,16 +82,42 @@ R_LV = 11  # leader velocity (3 rows), cos and sin of its course: same order as 
 NRR = 16
 
 
-def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # type: ignore[no-untyped-def]
-                  params, state, acc, logs, groups, F, scratch):
+def advance_tiles(
+    k0,
+    k1,
+    n,
+    dt,
+    steady_from,
+    log_every,
+    sep_every,
+    sep_exact,
+    params,
+    state,
+    acc,
+    logs,
+    groups,
+    F,
+    scratch,
+):
     """Advance steps k0 … k1−1 of each group (k = n: metrics and log only).
 
     F: the addresses of the compiled lane loops (`ppcrl.core.variants`): the kernel calls
     them through these instead of linking their code in. scratch: the work arrays, sized
     for the largest group by `ppcrl.core.variants.scratch` (allocated in Python).
     """
-    whole, rbuf_all, pos_all, ahead_all, sep_all, sepm_all, seg_all, agents_all, lfirst, \
-        lcount, live = scratch
+    (
+        whole,
+        rbuf_all,
+        pos_all,
+        ahead_all,
+        sep_all,
+        sepm_all,
+        seg_all,
+        agents_all,
+        lfirst,
+        lcount,
+        live,
+    ) = scratch
     P, _, _, RIP, _, _, _ = params
     _, _, _, _, _, _, _, ALIVE, _, _, _, _, _ = state
     ACC_, RACC = acc
@@ -130,17 +156,70 @@ def advance_tiles(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  
                     k_end = kl
             if not live[:nr].any():
                 break
-            k = _segment(k, k_end, n, dt, steady_from, log_every, sep_every, sep_exact,
-                         params, state, acc, logs, g0, nr, m, nrow, whole, rbuf_all, pos_all,
-                         ahead_all, sep_all, sepm_all, seg_all, agents_all, lfirst, lcount,
-                         live, F)
+            k = _segment(
+                k,
+                k_end,
+                n,
+                dt,
+                steady_from,
+                log_every,
+                sep_every,
+                sep_exact,
+                params,
+                state,
+                acc,
+                logs,
+                g0,
+                nr,
+                m,
+                nrow,
+                whole,
+                rbuf_all,
+                pos_all,
+                ahead_all,
+                sep_all,
+                sepm_all,
+                seg_all,
+                agents_all,
+                lfirst,
+                lcount,
+                live,
+                F,
+            )
             if k > n:
                 break
 
 
-def _segment(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # type: ignore[no-untyped-def]
-             params, state, acc, logs, g0, nr, m, nrow, whole, rbuf_all, pos_all, ahead_all,
-             sep_all, sepm_all, seg_all, agents, lfirst, lcount, live, F):
+def _segment(
+    k0,
+    k1,
+    n,
+    dt,
+    steady_from,
+    log_every,
+    sep_every,
+    sep_exact,
+    params,
+    state,
+    acc,
+    logs,
+    g0,
+    nr,
+    m,
+    nrow,
+    whole,
+    rbuf_all,
+    pos_all,
+    ahead_all,
+    sep_all,
+    sepm_all,
+    seg_all,
+    agents,
+    lfirst,
+    lcount,
+    live,
+    F,
+):
     """Steps k0 … k1−1 of the m agents `agents[:m]` of runs g0 … g0+nr−1 (their lanes
     lfirst[r]…, lcount[r] each; live[r]: not diverged); stops after a step at which a run
     turned non-finite. Returns the next step to do."""
@@ -150,12 +229,13 @@ def _segment(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # typ
     LOG, LLOG = logs
     Dl = LH.shape[0]
     ntile = (m + T - 1) // T
-    buf = whole[:ntile * nrow * T]
-    _gather_at(F, buf, nrow, agents, m, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST,
-               centres, widths, dt)
+    buf = whole[: ntile * nrow * T]
+    _gather_at(
+        F, buf, nrow, agents, m, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres, widths, dt
+    )
     # the group's leaders, one lane per run
     nrt = (nr + T - 1) // T
-    rbuf = rbuf_all[:nrt * NRR * T]
+    rbuf = rbuf_all[: nrt * NRR * T]
     rbuf[:] = 0.0
     for rr in range(nr):
         r = g0 + rr
@@ -181,7 +261,7 @@ def _segment(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # typ
     # its lanes' minimum when the segment ends: the min over steps of √(min over pairs)
     # exactly (√ is monotonic and correctly rounded, a minimum does not depend on order).
     # Other runs pair up agent by agent every step.
-    ahead = ahead_all[:ntile * T]
+    ahead = ahead_all[: ntile * T]
     ahead[:] = 0
     lanes_sep = sep_all[:nr]
     lanes_sep[:] = False
@@ -194,7 +274,7 @@ def _segment(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # typ
             reach = max(reach, cnt - 1)
             for a in range(cnt):
                 ahead[first + a] = cnt - 1 - a
-    sepm = sepm_all[:ntile * T]
+    sepm = sepm_all[: ntile * T]
     sepm[:] = math.inf
     k_next = k1
     for k in range(k0, k1):
@@ -235,8 +315,7 @@ def _segment(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # typ
             # sorted (the scenario schema checks it), so that index only moves forward
             seg = seg_all[rr]
             moved = False
-            while (seg + 1 < RIP[L.R_NSEG, r]
-                   and SEG[seg + 1, L.SEG_START, r] <= t + 1e-9):
+            while seg + 1 < RIP[L.R_NSEG, r] and SEG[seg + 1, L.SEG_START, r] <= t + 1e-9:
                 seg += 1
                 moved = True
             if moved:
@@ -266,8 +345,7 @@ def _segment(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # typ
             b0 = tl * nrow * T
             nl = min(T, m - tl * T)
             if FAULTS:
-                _measure_at(F, buf, b0, nl, agents, tl * T, k, t, dt, P, IP, PKT, DRIFT, MH, LH,
-                            RW)
+                _measure_at(F, buf, b0, nl, agents, tl * T, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
             _pad_at(F, buf, b0, nl)
             _control_at(F, buf, b0, t, k, k > 0, k >= steady_from, dt)
             if logging:
@@ -313,7 +391,7 @@ def _segment(k0, k1, n, dt, steady_from, log_every, sep_every, sep_exact,  # typ
     return k_next
 
 
-def _wind(RP, GUST, RW, r, t, dt):  # type: ignore[no-untyped-def]
+def _wind(RP, GUST, RW, r, t, dt):
     """The wind of run r at t, t + dt/2, t + dt into RW[:, r]: constant, turbulence state
     and the sinusoidal gust."""
     for h in range(3):
@@ -325,7 +403,7 @@ def _wind(RP, GUST, RW, r, t, dt):  # type: ignore[no-untyped-def]
             RW[3 * h + ax, r] = w
 
 
-def _turbulence(RP, RIP, GUST, r, k, dt):  # type: ignore[no-untyped-def]
+def _turbulence(RP, RIP, GUST, r, k, dt):
     """One step of run r's first-order filtered-noise gust state."""
     tau = RP[L.TURB_TAU, r]
     if tau > 0.0:
@@ -337,30 +415,31 @@ def _turbulence(RP, RIP, GUST, r, k, dt):  # type: ignore[no-untyped-def]
 
 # ---- lane loops: each compiled on its own and called by address (`ppcrl.core.variants`)
 
-def _control(buf, b, t, k, rate_limited, steady, dt):  # type: ignore[no-untyped-def]
+
+def _control(buf, b, t, k, rate_limited, steady, dt):
     """Step phase 2 on every lane of the tile at b."""
-    tb = buf[b:b + (NODES + NB * NN) * T]
+    tb = buf[b : b + (NODES + NB * NN) * T]
     kf = float(k)
     for l in range(T):
-        control(tb, l, T, t, kf, rate_limited, steady, dt, NN, FAULTS, LITERAL)
+        control(tb, l, T, t, kf, rate_limited, steady, dt)
 
 
-def _integrate(buf, b, dt):  # type: ignore[no-untyped-def]
+def _integrate(buf, b, dt):
     """Step phase 4 on every lane: learning, then the plant."""
-    tb = buf[b:b + (NODES + NB * NN) * T]
+    tb = buf[b : b + (NODES + NB * NN) * T]
     for l in range(T):
-        learn(tb, l, T, dt, NN)
+        learn(tb, l, T, dt)
         plant_step(tb, l, T, dt, D0, D0 + 3 if FAULTS else D0, D0 + 6 if FAULTS else D0)
 
 
-def _measure(buf, b, nl, agents, o, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):  # type: ignore[no-untyped-def]
+def _measure(buf, b, nl, agents, o, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
     """Step phase 1 (faults) on the tile's nl agents (agents[o + l])."""
     for l in range(nl):
         i = agents[o + l]
         measure(buf, b + l, T, i, IP[L.RUN, i], k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
 
 
-def _pad(buf, b, nl):  # type: ignore[no-untyped-def]
+def _pad(buf, b, nl):
     """The step's inputs of the padding lanes nl … T−1: those of the tile's first lane (the
     padding computes that agent's step again and is never read back)."""
     for l in range(nl, T):
@@ -368,12 +447,12 @@ def _pad(buf, b, nl):  # type: ignore[no-untyped-def]
             buf[b + c * T + l] = buf[b + c * T]
 
 
-def _separation(buf, b, ahead, sepm, o, reach):  # type: ignore[no-untyped-def]
+def _separation(buf, b, ahead, sepm, o, reach):
     """sepm[o + l] becomes the least of itself and the squared distances from lane l to
     lanes l + 1 … l + ahead[o + l]; `reach` ≥ every ahead[·] of the tile."""
-    tb = buf[b:b + 4 * T]
-    sm = sepm[o:o + T]
-    ah = ahead[o:o + T]
+    tb = buf[b : b + 4 * T]
+    sm = sepm[o : o + T]
+    ah = ahead[o : o + T]
     for d in range(1, reach + 1):
         for l in range(T):
             # lanes past the tile's end read the next row's start: masked below
@@ -386,7 +465,7 @@ def _separation(buf, b, ahead, sepm, o, reach):  # type: ignore[no-untyped-def]
             sm[l] = cand if cand < best else best
 
 
-def _finite(buf, b):  # type: ignore[no-untyped-def]
+def _finite(buf, b):
     """Whether every lane's finiteness probe (row FIN) of the tile at b is finite."""
     bad = False
     for l in range(T):
@@ -394,12 +473,13 @@ def _finite(buf, b):  # type: ignore[no-untyped-def]
     return not bad
 
 
-def _leader_velocity(rbuf, b):  # type: ignore[no-untyped-def]
+def _leader_velocity(rbuf, b):
     """One lane loop over runs: leader velocity and the cos/sin of its course."""
-    tb = rbuf[b:b + NRR * T]
+    tb = rbuf[b : b + NRR * T]
     for l in range(T):
-        lvx, lvy, lvz = leader_velocity(tb[(R_LS + 3) * T + l], tb[(R_LS + 4) * T + l],
-                                        tb[(R_LS + 5) * T + l])
+        lvx, lvy, lvz = leader_velocity(
+            tb[(R_LS + 3) * T + l], tb[(R_LS + 4) * T + l], tb[(R_LS + 5) * T + l]
+        )
         sh, ch = sincos(tb[(R_LS + 4) * T + l])
         tb[R_LV * T + l] = lvx
         tb[(R_LV + 1) * T + l] = lvy
@@ -408,15 +488,24 @@ def _leader_velocity(rbuf, b):  # type: ignore[no-untyped-def]
         tb[(R_LV + 4) * T + l] = sh
 
 
-def _leader_step(rbuf, b, dt):  # type: ignore[no-untyped-def]
+def _leader_step(rbuf, b, dt):
     """One lane loop over runs: the leader's RK4 step (3) with its segment targets."""
-    tb = rbuf[b:b + NRR * T]
+    tb = rbuf[b : b + NRR * T]
     for l in range(T):
         nx, ny, nz, nv, npsi, nth = leader_rk4(
-            tb[R_LS * T + l], tb[(R_LS + 1) * T + l], tb[(R_LS + 2) * T + l],
-            tb[(R_LS + 3) * T + l], tb[(R_LS + 4) * T + l], tb[(R_LS + 5) * T + l],
-            tb[R_VT * T + l], tb[R_RATE * T + l], tb[R_THT * T + l], tb[R_KV * T + l],
-            tb[R_KTH * T + l], dt)
+            tb[R_LS * T + l],
+            tb[(R_LS + 1) * T + l],
+            tb[(R_LS + 2) * T + l],
+            tb[(R_LS + 3) * T + l],
+            tb[(R_LS + 4) * T + l],
+            tb[(R_LS + 5) * T + l],
+            tb[R_VT * T + l],
+            tb[R_RATE * T + l],
+            tb[R_THT * T + l],
+            tb[R_KV * T + l],
+            tb[R_KTH * T + l],
+            dt,
+        )
         tb[R_LS * T + l] = nx
         tb[(R_LS + 1) * T + l] = ny
         tb[(R_LS + 2) * T + l] = nz
@@ -425,13 +514,12 @@ def _leader_step(rbuf, b, dt):  # type: ignore[no-untyped-def]
         tb[(R_LS + 5) * T + l] = nth
 
 
-def _lane(li, nrow):  # type: ignore[no-untyped-def]
+def _lane(li, nrow):
     """Index of row 0 of lane li (of a group's lanes) in a buffer of nrow-row tiles."""
     return (li // T) * nrow * T + li % T
 
 
-def _gather(buf, nrow, agents, m, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres,  # type: ignore[no-untyped-def]
-            widths, dt):
+def _gather(buf, nrow, agents, m, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres, widths, dt):
     """Copy agents[:m] into the tile buffer (state, parameters, accumulators), row by row
     so that each source row is read in order. The lanes of the last tile beyond m hold
     copies of that tile's first agent: computed with the rest, never read back."""
@@ -483,7 +571,7 @@ def _gather(buf, nrow, agents, m, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, ce
             buf[p + (TRUE_LEAD + c) * T] = 0.0
 
 
-def _scatter(buf, nrow, agents, m, S, CA, CC, PH_, CMD, ACC_):  # type: ignore[no-untyped-def]
+def _scatter(buf, nrow, agents, m, S, CA, CC, PH_, CMD, ACC_):
     """Copy the tile buffer back into the batch arrays, row by row."""
     nodes = CA.shape[0]
     for c in range(6):
@@ -505,10 +593,10 @@ def _scatter(buf, nrow, agents, m, S, CA, CC, PH_, CMD, ACC_):  # type: ignore[n
                 CC[j, c, agents[li]] = buf[q + (N_CRITIC + c) * T]
 
 
-def _log(buf, b, nl, LOG, j, agents, o):  # type: ignore[no-untyped-def]
+def _log(buf, b, nl, LOG, j, agents, o):
     """Log sample j of the tile's nl lanes (agents[o + l])."""
     for l in range(nl):
-        log_sample(buf, b + l, T, NN, LOG, j, agents[o + l])
+        log_sample(buf, b + l, T, LOG, j, agents[o + l])
 
 
 def _unbound(*args: Any) -> Any:

@@ -25,26 +25,40 @@ from numba import njit, typeof
 from numba.core import types as nbt
 
 from ppcrl.core import layout as L
-from ppcrl.core import tile
+from ppcrl.core import step, tile
 from ppcrl.core.address import address_of, by_address
-from ppcrl.core.jit import NoRefcountCompiler
+from ppcrl.core.jit import NoRefcountCompiler, compiled
 from ppcrl.core.record import rows
 
 #: the lane loops and copies: compiled apart, allocate nothing, no reference counting, no
 #: Python wrapper (only the kernel calls them)
-_lanes = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: ignore[call-overload]
-              no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=NoRefcountCompiler)
+_lanes = compiled(
+    cache=True,
+    nogil=True,
+    error_model="numpy",
+    _nrt=False,
+    no_cpython_wrapper=True,
+    no_cfunc_wrapper=True,
+    pipeline_class=NoRefcountCompiler,
+)
 #: the kernel and its scalar parts: allocate nothing either (the work arrays come from
 #: `scratch`), so no reference counting (less code to compile)
-_kernel = njit(cache=True, nogil=True, error_model="numpy", _nrt=False,  # type: ignore[call-overload]
-               pipeline_class=NoRefcountCompiler)
+_kernel = compiled(
+    cache=True, nogil=True, error_model="numpy", _nrt=False, pipeline_class=NoRefcountCompiler
+)
+
+#: the step's phases (`ppcrl.core.step`): inlined into their lane loop by Numba
+_step = compiled(cache=True, nogil=True, error_model="numpy", inline="always")
 
 _A = nbt.Array(nbt.float64, 1, "C")
 _IA = nbt.Array(nbt.int64, 1, "C")
 _I, _F, _B, _N = nbt.int64, nbt.float64, nbt.boolean, nbt.none
 # the batch arrays are never contiguous (`ppcrl.engine.padding`): layout "A"
-_P2, _I2, _P3 = (nbt.Array(nbt.float64, 2, "A"), nbt.Array(nbt.int64, 2, "A"),
-                 nbt.Array(nbt.float64, 3, "A"))
+_P2, _I2, _P3 = (
+    nbt.Array(nbt.float64, 2, "A"),
+    nbt.Array(nbt.int64, 2, "A"),
+    nbt.Array(nbt.float64, 3, "A"),
+)
 _C2 = nbt.Array(nbt.float64, 2, "C")
 #: the lane loops the kernel calls by address, with the argument and return types it
 #: calls them with
@@ -57,15 +71,20 @@ BY_ADDRESS = (
     ("_leader_step", (_A, _I, _F), _N),
     ("_separation", (_A, _I, _IA, _A, _I, _I), _N),
     ("_finite", (_A, _I), _B),
-    ("_gather", (_A, _I, _IA, _I, _P2, _I2, _P2, _P2, _P3, _P3, _A, _P2, _P2, _P2, _C2, _A,
-                 _F), _N),
+    (
+        "_gather",
+        (_A, _I, _IA, _I, _P2, _I2, _P2, _P2, _P3, _P3, _A, _P2, _P2, _P2, _C2, _A, _F),
+        _N,
+    ),
     ("_scatter", (_A, _I, _IA, _I, _P2, _P3, _P3, _A, _P2, _P2), _N),
     ("_log", (_A, _I, _I, _P3, _I, _IA, _I), _N),
 )
 TYPES = {name: (argtypes, restype) for name, argtypes, restype in BY_ADDRESS}
 #: the intrinsics the kernel calls them with: name_at(F, *args), F the addresses
-CALLS = {f"{name}_at": by_address(name, index, argtypes, restype)
-         for index, (name, argtypes, restype) in enumerate(BY_ADDRESS)}
+CALLS = {
+    f"{name}_at": by_address(name, index, argtypes, restype)
+    for index, (name, argtypes, restype) in enumerate(BY_ADDRESS)
+}
 #: the scalar parts compiled into the kernel
 _PARTS = ("_segment", "_wind", "_turbulence")
 
@@ -75,14 +94,26 @@ HELPER_PATIENCE = 120.0
 #: the lane loops in the order a helper process compiles them on a cold cache (largest
 #: first) while this process compiles the kernel and then works through the same list
 #: from the other end; each side loads from the cache what the other has finished
-ORDER = ("_control", "_integrate", "_gather", "_measure", "_leader_step", "_scatter", "_log",
-         "_leader_velocity", "_separation", "_pad", "_finite")
+ORDER = (
+    "_control",
+    "_integrate",
+    "_gather",
+    "_measure",
+    "_leader_step",
+    "_scatter",
+    "_log",
+    "_leader_velocity",
+    "_separation",
+    "_pad",
+    "_finite",
+)
 _VARIANTS: dict = {}
 _BUILD_LOCK = threading.Lock()
 
 
-def tiles_for(nodes: int, lanes: int = tile.T, faults: bool = False,
-              literal: bool = False) -> Callable[..., Any]:
+def tiles_for(
+    nodes: int, lanes: int = tile.T, faults: bool = False, literal: bool = False
+) -> Callable[..., Any]:
     """The tile kernel for an RBF of `nodes` nodes, tiles of `lanes` lanes (T, or SMALL_T
     for small batches), with or without the fault pre-step and the literal law:
     `advance(*args, groups)` (the arguments of `advance_tiles` without F and scratch).
@@ -108,22 +139,40 @@ class Variant:
     def __init__(self, nodes: int, lanes: int, faults: bool, literal: bool) -> None:
         if lanes not in (tile.T, tile.SMALL_T):
             raise ValueError(f"lanes: must be {tile.T} or {tile.SMALL_T}, not {lanes}")
+        constants = {"NN": nodes, "FAULTS": faults, "LITERAL": literal}
         glb = dict(vars(tile))
-        glb.update(NN=nodes, T=lanes, FAULTS=faults, LITERAL=literal, **CALLS)
+        glb.update(T=lanes, **constants, **CALLS)
+        sglb = dict(vars(step))
+        sglb.update(constants)
         suffix = f"_n{nodes}_t{lanes}" + ("_f" if faults else "") + ("_l" if literal else "")
 
-        def copy(name: str) -> types.FunctionType:
-            src = vars(tile)[name]
-            fn = types.FunctionType(src.__code__, glb, f"{name}{suffix}")
+        def copy(
+            name: str, module: types.ModuleType = tile, into: dict | None = None
+        ) -> types.FunctionType:
+            src = vars(module)[name]
+            fn = types.FunctionType(src.__code__, glb if into is None else into, f"{name}{suffix}")
             fn.__qualname__ = f"{name}{suffix}"
             fn.__doc__ = src.__doc__
             return fn
 
-        glb["_lane"] = njit(cache=True, nogil=True, error_model="numpy",
-                            inline="always")(copy("_lane"))
+        # the step, with this variant's constants, inlined into the lane loops at Numba's
+        # IR level: LLVM then optimizes each lane loop with the step's loops over nodes
+        # in it, unrolls them and vectorizes the loop over lanes (inlined only by LLVM,
+        # a callee's node loops are optimized, and left rolled, on their own first)
+        for name in step.FUNCTIONS:
+            sglb[name] = _step(copy(name, step, sglb))
+            glb[name] = sglb[name]
+
+        glb["_lane"] = njit(cache=True, nogil=True, error_model="numpy", inline="always")(
+            copy("_lane")
+        )
         for name in _PARTS:
             glb[name] = _kernel(copy(name))
-        self.lanes = {name: _lanes(copy(name)) for name, _, _ in BY_ADDRESS}
+        #: the lane loops this variant calls (the fault pre-step only with faults)
+        self.lanes = {
+            name: _lanes(copy(name)) for name, _, _ in BY_ADDRESS if faults or name != "_measure"
+        }
+        self.order = tuple(name for name in ORDER if name in self.lanes)
         self.key = (nodes, lanes, faults, literal)
         self.kernel = _kernel(copy("advance_tiles"))
         self.addresses: tuple[int, ...] | None = None
@@ -143,14 +192,15 @@ class Variant:
         helper = None
         first = ORDER[0]
         if available_cores() > 1 and not _cached(self.lanes[first], TYPES[first][0]):
-            helper = _Helper.start(self.key)
+            helper = _Helper.start(self.key, self.order)
         enabled = gc.isenabled()
         gc.disable()  # the compiler makes many short-lived objects: ≈ 6 % faster
         try:
-            self.kernel.compile((*(typeof(a) for a in args),
-                                 nbt.UniTuple(_I, len(BY_ADDRESS)), typeof(work)))
-            addresses = {}
-            for name in reversed(ORDER):  # compiled here, or loaded if the helper was first
+            self.kernel.compile(
+                (*(typeof(a) for a in args), nbt.UniTuple(_I, len(BY_ADDRESS)), typeof(work))
+            )
+            addresses = dict.fromkeys(TYPES, 0)  # 0: a loop this variant never calls
+            for name in reversed(self.order):  # compiled here, or loaded if the helper was first
                 if helper is not None:
                     helper.wait_for(name)
                 addresses[name] = address_of(self.lanes[name], *TYPES[name])
@@ -170,12 +220,19 @@ def scratch(key: tuple[int, int, bool, bool], RIP: np.ndarray, groups: np.ndarra
     most = int((ends - first[groups[:-1]]).max(initial=0))
     runs = int(np.diff(groups).max(initial=0))
     tiles = -(-most // lanes)
-    return (np.zeros(tiles * rows(nodes) * lanes), np.empty(-(-runs // lanes) * tile.NRR * lanes),
-            np.empty(most, dtype=np.int64), np.empty(tiles * lanes, dtype=np.int64),
-            np.empty(runs, dtype=np.bool_), np.empty(tiles * lanes),
-            np.empty(runs, dtype=np.int64), np.empty(most, dtype=np.int64),
-            np.empty(runs, dtype=np.int64), np.empty(runs, dtype=np.int64),
-            np.empty(runs, dtype=np.bool_))
+    return (
+        np.zeros(tiles * rows(nodes) * lanes),
+        np.empty(-(-runs // lanes) * tile.NRR * lanes),
+        np.empty(most, dtype=np.int64),
+        np.empty(tiles * lanes, dtype=np.int64),
+        np.empty(runs, dtype=np.bool_),
+        np.empty(tiles * lanes),
+        np.empty(runs, dtype=np.int64),
+        np.empty(most, dtype=np.int64),
+        np.empty(runs, dtype=np.int64),
+        np.empty(runs, dtype=np.int64),
+        np.empty(runs, dtype=np.bool_),
+    )
 
 
 def available_cores() -> int:
@@ -206,14 +263,22 @@ class _Helper:
         threading.Thread(target=self._read, daemon=True).start()
 
     @classmethod
-    def start(cls, key: tuple[int, int, bool, bool]) -> "_Helper | None":
-        """Start it on ORDER for the variant `key`; None if it cannot start."""
+    def start(cls, key: tuple[int, int, bool, bool], order: tuple[str, ...]) -> "_Helper | None":
+        """Start it on `order` for the variant `key`; None if it cannot start."""
         try:
             process = subprocess.Popen(
-                [sys.executable, "-m", "ppcrl.core.precompile", *(str(int(v)) for v in key),
-                 *ORDER],
-                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                text=True)
+                [
+                    sys.executable,
+                    "-m",
+                    "ppcrl.core.precompile",
+                    *(str(int(v)) for v in key),
+                    *order,
+                ],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
         except OSError:  # pragma: no cover - then this process compiles them itself
             return None
         return cls(process)

@@ -40,8 +40,15 @@ class Batch:
 def structure_key(r: Resolved) -> tuple:
     """Runs with equal keys can share a batch (one kernel call advances them together)."""
     sim = r.scenario.sim
-    return (sim.dt, r.steps, sim.steady_fraction, sim.separation_every, r.centres.tobytes(),
-            r.widths.tobytes(), r.kind == "literal")
+    return (
+        sim.dt,
+        r.steps,
+        sim.steady_fraction,
+        sim.separation_every,
+        r.centres.tobytes(),
+        r.widths.tobytes(),
+        r.kind == "literal",
+    )
 
 
 def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> None:
@@ -49,12 +56,12 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     sc = r.scenario
     ctl, env, act, sen, link = sc.controller, sc.envelope, sc.actuators, sc.sensors, sc.link
     eta = np.array(sc.autopilot.eta, dtype=float)
-    P[L.OFF:L.OFF + 3] = r.offsets.T
-    P[L.MU0:L.MU0 + 3] = r.mu0.T
+    P[L.OFF : L.OFF + 3] = r.offsets.T
+    P[L.MU0 : L.MU0 + 3] = r.mu0.T
     P[L.MU_INF] = sc.funnel.mu_inf
     P[L.RHO] = sc.funnel.rho
-    P[L.ETA:L.ETA + 3] = (eta[None, :] + r.delta_eta).T
-    P[L.ETA_NOM:L.ETA_NOM + 3] = eta[:, None]
+    P[L.ETA : L.ETA + 3] = (eta[None, :] + r.delta_eta).T
+    P[L.ETA_NOM : L.ETA_NOM + 3] = eta[:, None]
     P[L.GAIN_C], P[L.GAIN_A], P[L.GAIN_B] = ctl.c, ctl.a, ctl.b
     P[L.K_C], P[L.K_A], P[L.K_V] = ctl.k_c, ctl.k_a, ctl.k_v
     P[L.V_MIN], P[L.V_MAX] = env.speed_min, env.speed_max
@@ -67,11 +74,11 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     P[L.RATE_PSI] = math.radians(act.course_rate_deg_s)
     P[L.RATE_TH] = math.radians(act.pitch_rate_deg_s)
     P[L.NOISE_SD] = sen.noise_sigma_m
-    P[L.BIAS:L.BIAS + 3] = np.array(sen.bias_m)[:, None]
+    P[L.BIAS : L.BIAS + 3] = np.array(sen.bias_m)[:, None]
     P[L.DRIFT_SD], P[L.DRIFT_TAU] = sen.drift_sigma_m, sen.drift_tau_s
     P[L.LOSS_P] = link.loss_probability
     P[L.LOST_AT] = r.lost_at
-    P[L.DIST:L.DIST + 30] = r.dist.T
+    P[L.DIST : L.DIST + 30] = r.dist.T
     dt = sc.sim.dt
     IP[L.RUN] = run
     IP[L.KIND] = L.KINDS[r.kind]
@@ -91,17 +98,23 @@ def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, Segments]:
     sc = r.scenario
     ld, wind = sc.leader, sc.wind
     rp = np.zeros(L.NRP)
-    rp[L.LEAD0:L.LEAD0 + 6] = [*ld.position, ld.speed, math.radians(ld.course_deg),
-                               math.radians(ld.pitch_deg)]  # fmt: skip
+    rp[L.LEAD0 : L.LEAD0 + 6] = [
+        *ld.position,
+        ld.speed,
+        math.radians(ld.course_deg),
+        math.radians(ld.pitch_deg),
+    ]
     rp[L.LEAD_KV], rp[L.LEAD_KTH] = ld.speed_rate, ld.pitch_rate
-    rp[L.WIND:L.WIND + 3] = wind.constant
-    rp[L.GUST_A:L.GUST_A + 3] = wind.gust_amplitude
+    rp[L.WIND : L.WIND + 3] = wind.constant
+    rp[L.GUST_A : L.GUST_A + 3] = wind.gust_amplitude
     rp[L.GUST_F] = wind.gust_frequency_hz
-    rp[L.TURB_SD:L.TURB_SD + 3] = wind.turbulence_sigma
+    rp[L.TURB_SD : L.TURB_SD + 3] = wind.turbulence_sigma
     rp[L.TURB_TAU] = wind.turbulence_tau_s if any(wind.turbulence_sigma) else 0.0
     segs = [(0.0, ld.speed, 0.0, math.radians(ld.pitch_deg))]
-    segs += [(s.start, s.speed, math.radians(s.course_rate_deg_s), math.radians(s.pitch_deg))
-             for s in ld.segments]
+    segs += [
+        (s.start, s.speed, math.radians(s.course_rate_deg_s), math.radians(s.pitch_deg))
+        for s in ld.segments
+    ]
     rip = np.array([r.run_key, len(segs), 0, r.count], dtype=np.int64)
     return rp, rip, segs
 
@@ -114,8 +127,10 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     keys = {structure_key(r) for r in runs}
     if len(keys) != 1:
         raise ScenarioError(
-            "batch", "runs differ in dt, duration, steady_fraction, separation_every, RBF "
-            "layout or literal/other controller kind")
+            "batch",
+            "runs differ in dt, duration, steady_fraction, separation_every, RBF "
+            "layout or literal/other controller kind",
+        )
     first = runs[0]
     dt, steps = first.scenario.sim.dt, first.steps
     # the batch arrays are allocated whole, in the padded buffers the kernels want
@@ -156,7 +171,7 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     ALIVE = np.ones(n)
     dm = int(IP[L.MEAS_DELAY].max()) + 1
     MH = padded_full((dm, 3, n) if dm > 1 else (1, 3, 1), 0.0)
-    LS = padded(RP[L.LEAD0:L.LEAD0 + 6])
+    LS = padded(RP[L.LEAD0 : L.LEAD0 + 6])
     GUST = padded_full((3, len(runs)), 0.0)
     dl = int(IP[L.LEAD_DELAY].max()) + 1
     LH = padded_full((dl, 6, len(runs)), 0.0)

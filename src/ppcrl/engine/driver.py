@@ -51,8 +51,8 @@ def _kd_separation(batch: Batch, t: float) -> None:
         if RACC[L.R_DIV_STEP, r] >= 0:
             continue
         a, m = int(RIP[L.R_FIRST, r]), int(RIP[L.R_COUNT, r])
-        flying = (ALIVE[a:a + m] == 1.0) & (t < P[L.LOST_AT, a:a + m])
-        pos = S[:3, a:a + m][:, flying].T
+        flying = (ALIVE[a : a + m] == 1.0) & (t < P[L.LOST_AT, a : a + m])
+        pos = S[:3, a : a + m][:, flying].T
         if pos.shape[0] < 2:
             continue
         d, _ = cKDTree(pos).query(pos, k=2)
@@ -87,9 +87,15 @@ def pad_batch(batch: Batch) -> None:
 def has_faults(batch: Batch) -> bool:
     """Whether any sensor, link, disturbance or gust fault is on in the batch."""
     P, IP, RP = batch.params[0], batch.params[1], batch.params[2]
-    return bool(IP[L.MEAS_ON].any() or IP[L.LEAD_DELAY].any() or IP[L.DIST_ON].any()
-                or IP[L.EXTRAP].any() or (P[L.LOSS_P] > 0.0).any()
-                or (RP[L.GUST_A:L.GUST_A + 3] != 0.0).any() or (RP[L.TURB_TAU] > 0.0).any())
+    return bool(
+        IP[L.MEAS_ON].any()
+        or IP[L.LEAD_DELAY].any()
+        or IP[L.DIST_ON].any()
+        or IP[L.EXTRAP].any()
+        or (P[L.LOSS_P] > 0.0).any()
+        or (RP[L.GUST_A : L.GUST_A + 3] != 0.0).any()
+        or (RP[L.TURB_TAU] > 0.0).any()
+    )
 
 
 def tile_lanes(batch: Batch) -> int:
@@ -97,7 +103,7 @@ def tile_lanes(batch: Batch) -> int:
     return TILE_LANES if batch.n_agents >= TILE_LANES else TILE_LANES_SMALL
 
 
-def choose_kernel(batch: Batch, lanes: int | None = None):  # type: ignore[no-untyped-def]
+def choose_kernel(batch: Batch, lanes: int | None = None):
     """The compiled variant the batch needs: its node count, lanes per tile (`tile_lanes`
     unless given), the fault pre-step and the literal law only if used. Every variant
     computes the same bits for a batch it can run."""
@@ -145,12 +151,17 @@ def _split(groups: np.ndarray, RIP: np.ndarray, parts: int) -> list[np.ndarray]:
         if cuts[-1] < j < g:
             cuts.append(j)
     cuts.append(g)
-    return [groups[a:b + 1] for a, b in itertools.pairwise(cuts)]
+    return [groups[a : b + 1] for a, b in itertools.pairwise(cuts)]
 
 
-def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
-              parallel: bool | None = None, progress=None,  # type: ignore[no-untyped-def]
-              lanes: int | None = None) -> RawOutput:
+def run_batch(
+    batch: Batch,
+    log_every: int = 0,
+    separation_every: int = 1,
+    parallel: bool | None = None,
+    progress=None,
+    lanes: int | None = None,
+) -> RawOutput:
     """Advance a freshly built batch over its whole horizon (the batch's state is updated).
 
     parallel: None picks threads for large batches, True/False forces them on/off; results
@@ -185,8 +196,20 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
             k1 = min(n + 1, k + chunk)
             if not exact and k % separation_every == 0:
                 _kd_separation(batch, k * dt)
-            args = (k, k1, n, dt, steady_from, log_every, separation_every, exact,
-                    batch.params, batch.state, batch.acc, (log, llog))
+            args = (
+                k,
+                k1,
+                n,
+                dt,
+                steady_from,
+                log_every,
+                separation_every,
+                exact,
+                batch.params,
+                batch.state,
+                batch.acc,
+                (log, llog),
+            )
             if pool is None:
                 kernel(*args, groups)
             else:
@@ -200,5 +223,10 @@ def run_batch(batch: Batch, log_every: int = 0, separation_every: int = 1,
         if pool is not None:
             pool.shutdown()
     wall = time.perf_counter() - t0
-    return RawOutput(batch=batch, log_every=log_every, log=log if n_log else None,
-                     leader_log=llog if n_log else None, wall_time_s=wall)
+    return RawOutput(
+        batch=batch,
+        log_every=log_every,
+        log=log if n_log else None,
+        leader_log=llog if n_log else None,
+        wall_time_s=wall,
+    )

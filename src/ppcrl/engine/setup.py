@@ -127,15 +127,20 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
         listed_err = [u.initial_error for u in uavs]
         speeds = np.array([u.speed or lead.speed for u in uavs], dtype=float)
         courses = np.array(
-            [math.radians(u.course_deg if u.course_deg is not None else lead.course_deg)
-             for u in uavs])  # fmt: skip
+            [
+                math.radians(u.course_deg if u.course_deg is not None else lead.course_deg)
+                for u in uavs
+            ]
+        )
         pitches = np.array(
-            [math.radians(u.pitch_deg if u.pitch_deg is not None else lead.pitch_deg)
-             for u in uavs])  # fmt: skip
+            [math.radians(u.pitch_deg if u.pitch_deg is not None else lead.pitch_deg) for u in uavs]
+        )
         deta_listed = [u.delta_eta for u in uavs]
     mu0_cfg = sc.funnel.mu0
-    mu0 = np.tile(np.array([mu0_cfg] * 3 if isinstance(mu0_cfg, float | int) else mu0_cfg,
-                           dtype=float), (m, 1))  # fmt: skip
+    mu0 = np.tile(
+        np.array([mu0_cfg] * 3 if isinstance(mu0_cfg, float | int) else mu0_cfg, dtype=float),
+        (m, 1),
+    )
     # initial errors: listed position / listed error / drawn / zero
     frac = fl.initial_error_fraction
     drawn = rng.uniform(-1.0, 1.0, size=(m, 3))
@@ -171,10 +176,16 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
     if np.any(eta + deta <= 0):
         raise ScenarioError("followers.delta_eta", "eta + delta_eta must stay > 0")
     rbf = sc.controller.rbf
-    centres = (np.array(rbf.centres, dtype=float) if rbf.centres is not None
-               else diagonal_centres(nodes, rbf.spacing))  # fmt: skip
-    widths = (np.full(nodes, float(rbf.width)) if isinstance(rbf.width, float | int)
-              else np.array(rbf.width, dtype=float))  # fmt: skip
+    centres = (
+        np.array(rbf.centres, dtype=float)
+        if rbf.centres is not None
+        else diagonal_centres(nodes, rbf.spacing)
+    )
+    widths = (
+        np.full(nodes, float(rbf.width))
+        if isinstance(rbf.width, float | int)
+        else np.array(rbf.width, dtype=float)
+    )
     dist = _disturbance(sc, m, rng)
     lost = np.full(m, math.inf)
     for loss in sc.faults.loss:
@@ -182,7 +193,18 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
     keys = rng.integers(0, 2**62, size=m, dtype=np.int64)
     run_key = int(rng.integers(0, 2**62))
     return Resolved(
-        scenario=sc, kind=kind or sc.controller.kind, offsets=offsets, init=init, mu0=mu0,
-        critic0=crit, actor0=act, delta_eta=deta, dist=dist, centres=centres, widths=widths,
-        lost_at=lost, keys=keys, run_key=run_key,
-    )  # fmt: skip
+        scenario=sc,
+        kind=kind or sc.controller.kind,
+        offsets=offsets,
+        init=init,
+        mu0=mu0,
+        critic0=crit,
+        actor0=act,
+        delta_eta=deta,
+        dist=dist,
+        centres=centres,
+        widths=widths,
+        lost_at=lost,
+        keys=keys,
+        run_key=run_key,
+    )

@@ -11,23 +11,32 @@ from ppcrl.result import Result
 from ppcrl.scenario.schema import Scenario
 
 
-def _results(raw, wall_share: float) -> list[Result]:  # type: ignore[no-untyped-def]
+def _results(raw, wall_share: float) -> list[Result]:
     b = raw.batch
     ACC, RACC = b.acc
     RIP = b.params[3]
     out = []
     for j, r in enumerate(b.runs):
         a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
-        metrics = run_metrics(ACC[:, a:a + m], RACC[:, j], b.dt, b.steps, wall_share)
-        log = raw.log[:, :, a:a + m] if raw.log is not None else None
+        metrics = run_metrics(ACC[:, a : a + m], RACC[:, j], b.dt, b.steps, wall_share)
+        log = raw.log[:, :, a : a + m] if raw.log is not None else None
         llog = raw.leader_log[:, :, j] if raw.leader_log is not None else None
-        out.append(Result(resolved=r, metrics=metrics, log=log, leader_log=llog,
-                          dt=b.dt, log_every=raw.log_every))
+        out.append(
+            Result(
+                resolved=r,
+                metrics=metrics,
+                log=log,
+                leader_log=llog,
+                dt=b.dt,
+                log_every=raw.log_every,
+            )
+        )
     return out
 
 
-def simulate_runs(runs: Sequence[Resolved], log_every: int = 0, parallel: bool | None = None,
-                  progress=None) -> list[Result]:  # type: ignore[no-untyped-def]
+def simulate_runs(
+    runs: Sequence[Resolved], log_every: int = 0, parallel: bool | None = None, progress=None
+) -> list[Result]:
     """Simulate resolved runs, batching those that share a structure; results in input order.
 
     wall_time_s of each result is its batch's wall time divided by the runs in it.
@@ -39,15 +48,17 @@ def simulate_runs(runs: Sequence[Resolved], log_every: int = 0, parallel: bool |
     for idxs in groups.values():
         batch = build_batch([runs[i] for i in idxs])
         sep = runs[idxs[0]].scenario.sim.separation_every
-        raw = run_batch(batch, log_every=log_every, separation_every=sep, parallel=parallel,
-                        progress=progress)
+        raw = run_batch(
+            batch, log_every=log_every, separation_every=sep, parallel=parallel, progress=progress
+        )
         for i, res in zip(idxs, _results(raw, raw.wall_time_s / len(idxs)), strict=True):
             results[i] = res
     return [r for r in results if r is not None]
 
 
-def simulate(scenario: Scenario, controller: str | None = None,
-             log_every: int | None = None) -> Result:
+def simulate(
+    scenario: Scenario, controller: str | None = None, log_every: int | None = None
+) -> Result:
     """Simulate one scenario (optionally with another controller variant) → Result.
 
     log_every: override of ``sim.log_every`` (0 disables the time series).
@@ -55,4 +66,3 @@ def simulate(scenario: Scenario, controller: str | None = None,
     r = resolve(scenario, controller)
     every = scenario.sim.log_every if log_every is None else log_every
     return simulate_runs([r], log_every=every)[0]
-

@@ -32,11 +32,25 @@ def _lt(a: float | None, b: float | None) -> bool:
     return a is not None and b is not None and a < b
 
 
-def _claim(cid: str, claim: str, source: str, rule: str, verdict: str,
-           numbers: dict[str, Any], evidence: str) -> dict[str, Any]:  # fmt: skip
+def _claim(
+    cid: str,
+    claim: str,
+    source: str,
+    rule: str,
+    verdict: str,
+    numbers: dict[str, Any],
+    evidence: str,
+) -> dict[str, Any]:
     assert verdict in VERDICTS
-    return {"id": cid, "claim": claim, "source": source, "rule": rule, "verdict": verdict,
-            "numbers": numbers, "evidence": evidence}  # fmt: skip
+    return {
+        "id": cid,
+        "claim": claim,
+        "source": source,
+        "rule": rule,
+        "verdict": verdict,
+        "numbers": numbers,
+        "evidence": evidence,
+    }
 
 
 def _fmt(x: float | None, spec: str = ".3g") -> str:
@@ -45,8 +59,11 @@ def _fmt(x: float | None, spec: str = ".3g") -> str:
 
 def bounds(results: dict[str, Any]) -> dict[str, Any]:
     nom = results["nominal"]["runs"]["ppc-rl"]
-    num = {"nominal_max_ratio": nom["max_funnel_ratio"],
-           "nominal_violations": nom["funnel_violations"], "n_seeds": _n(results)}
+    num = {
+        "nominal_max_ratio": nom["max_funnel_ratio"],
+        "nominal_violations": nom["funnel_violations"],
+        "n_seeds": _n(results),
+    }
     for cond in ("clean", "disturbed"):
         st = results["seeds"][cond]["stats"]["ppc-rl"]
         num[f"{cond}_runs_with_violations"] = st["runs_with_violations"]
@@ -55,22 +72,30 @@ def bounds(results: dict[str, Any]) -> dict[str, Any]:
     nominal_ok = num["nominal_violations"] == 0 and _lt(num["nominal_max_ratio"], 1.0)
     seeds_ok = num["clean_runs_with_violations"] == 0 and num["disturbed_runs_with_violations"] == 0
     verdict = HOLDS if nominal_ok and seeds_ok else PARTLY if nominal_ok else FAILS
+
     def _when(cond: str) -> str:
         t = num[f"{cond}_violation_time_s"]
         return "" if t is None else f", first left on average at t = {_fmt(t)} s"
 
-    ev = (f"PPC-RL worst |ω|/ζ {_fmt(num['nominal_max_ratio'])} in the nominal run "
-          f"({num['nominal_violations']} violating samples); over {num['n_seeds']} seeded "
-          f"starts the funnel was left in {num['clean_runs_with_violations']} clean runs "
-          f"(worst ratio {_fmt(num['clean_worst_ratio'])}{_when('clean')}) and "
-          f"{num['disturbed_runs_with_violations']} disturbed runs (worst "
-          f"{_fmt(num['disturbed_worst_ratio'])}{_when('disturbed')})")
-    return _claim("bounds", "Formation errors stay inside the prescribed bounds (PPC-RL)",
-                  "§4.2, Fig. 3; Conclusions",
-                  "holds: no violation in the nominal run nor in any seeded run (clean and "
-                  "disturbed); partly: the nominal run stays inside but some seeded run "
-                  "leaves the funnel; does not hold: the nominal run leaves it",
-                  verdict, num, ev)  # fmt: skip
+    ev = (
+        f"PPC-RL worst |ω|/ζ {_fmt(num['nominal_max_ratio'])} in the nominal run "
+        f"({num['nominal_violations']} violating samples); over {num['n_seeds']} seeded "
+        f"starts the funnel was left in {num['clean_runs_with_violations']} clean runs "
+        f"(worst ratio {_fmt(num['clean_worst_ratio'])}{_when('clean')}) and "
+        f"{num['disturbed_runs_with_violations']} disturbed runs (worst "
+        f"{_fmt(num['disturbed_worst_ratio'])}{_when('disturbed')})"
+    )
+    return _claim(
+        "bounds",
+        "Formation errors stay inside the prescribed bounds (PPC-RL)",
+        "§4.2, Fig. 3; Conclusions",
+        "holds: no violation in the nominal run nor in any seeded run (clean and "
+        "disturbed); partly: the nominal run stays inside but some seeded run "
+        "leaves the funnel; does not hold: the nominal run leaves it",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def no_ppc(results: dict[str, Any]) -> dict[str, Any]:
@@ -86,32 +111,47 @@ def no_ppc(results: dict[str, Any]) -> dict[str, Any]:
         "no_ppc_pitch_reversals": _mean(results, c, "no-ppc", "pitch_reversals"),
         "disturbed_ppc_rl_steady_rmse": _mean(results, "disturbed", "ppc-rl", "steady_rmse"),
         "disturbed_no_ppc_steady_rmse": _mean(results, "disturbed", "no-ppc", "steady_rmse"),
-        "disturbed_no_ppc_tuned_steady_rmse": _mean(results, "disturbed", "no-ppc-tuned",
-                                                    "steady_rmse"),
-    }  # fmt: skip
+        "disturbed_no_ppc_tuned_steady_rmse": _mean(
+            results, "disturbed", "no-ppc-tuned", "steady_rmse"
+        ),
+    }
     larger = _lt(num["ppc_rl_mse"], num["no_ppc_mse"]) and num["share_ppc_lt_noppc"] >= 0.8
-    more_osc = (_lt(num["ppc_rl_reversals"], num["no_ppc_reversals"])
-                or _lt(num["ppc_rl_pitch_reversals"], num["no_ppc_pitch_reversals"]))
+    more_osc = _lt(num["ppc_rl_reversals"], num["no_ppc_reversals"]) or _lt(
+        num["ppc_rl_pitch_reversals"], num["no_ppc_pitch_reversals"]
+    )
     tuned_beats = _lt(num["no_ppc_tuned_mse"], num["ppc_rl_mse"])
     num.update(larger=larger, oscillates_more=more_osc, tuned_no_ppc_beats_ppc_rl=tuned_beats)
-    verdict = (HOLDS if larger and more_osc and not tuned_beats
-               else FAILS if not larger and not more_osc else PARTLY)
-    ev = (f"clean, mean over seeds: MSE {_fmt(num['no_ppc_mse'])} m² without PPC (same c) vs "
-          f"{_fmt(num['ppc_rl_mse'])} m² with (PPC-RL smaller in "
-          f"{num['share_ppc_lt_noppc']:.0%} of seeds); with c tuned No-PPC reaches "
-          f"{_fmt(num['no_ppc_tuned_mse'])} m². Error slope reversals per axis "
-          f"{_fmt(num['no_ppc_reversals'])} without PPC vs {_fmt(num['ppc_rl_reversals'])} "
-          f"with; pitch-error reversals {_fmt(num['no_ppc_pitch_reversals'])} vs "
-          f"{_fmt(num['ppc_rl_pitch_reversals'])}. Disturbed: steady RMSE "
-          f"{_fmt(num['disturbed_no_ppc_steady_rmse'])} m (same c) and "
-          f"{_fmt(num['disturbed_no_ppc_tuned_steady_rmse'])} m (tuned) without PPC vs "
-          f"{_fmt(num['disturbed_ppc_rl_steady_rmse'])} m with")
-    return _claim("no_ppc", "Without PPC the errors are larger and oscillate more",
-                  "§4.2 (Figs 3d, 4d), §4.4, Table 3",
-                  "holds: No-PPC (same c) has a larger mean MSE, PPC-RL is smaller in ≥ 80% "
-                  "of seeds, No-PPC reverses slope more often (position or pitch error), and "
-                  "a tuned No-PPC does not beat PPC-RL; does not hold: neither larger nor "
-                  "more oscillatory; partly: otherwise", verdict, num, ev)  # fmt: skip
+    verdict = (
+        HOLDS
+        if larger and more_osc and not tuned_beats
+        else FAILS
+        if not larger and not more_osc
+        else PARTLY
+    )
+    ev = (
+        f"clean, mean over seeds: MSE {_fmt(num['no_ppc_mse'])} m² without PPC (same c) vs "
+        f"{_fmt(num['ppc_rl_mse'])} m² with (PPC-RL smaller in "
+        f"{num['share_ppc_lt_noppc']:.0%} of seeds); with c tuned No-PPC reaches "
+        f"{_fmt(num['no_ppc_tuned_mse'])} m². Error slope reversals per axis "
+        f"{_fmt(num['no_ppc_reversals'])} without PPC vs {_fmt(num['ppc_rl_reversals'])} "
+        f"with; pitch-error reversals {_fmt(num['no_ppc_pitch_reversals'])} vs "
+        f"{_fmt(num['ppc_rl_pitch_reversals'])}. Disturbed: steady RMSE "
+        f"{_fmt(num['disturbed_no_ppc_steady_rmse'])} m (same c) and "
+        f"{_fmt(num['disturbed_no_ppc_tuned_steady_rmse'])} m (tuned) without PPC vs "
+        f"{_fmt(num['disturbed_ppc_rl_steady_rmse'])} m with"
+    )
+    return _claim(
+        "no_ppc",
+        "Without PPC the errors are larger and oscillate more",
+        "§4.2 (Figs 3d, 4d), §4.4, Table 3",
+        "holds: No-PPC (same c) has a larger mean MSE, PPC-RL is smaller in ≥ 80% "
+        "of seeds, No-PPC reverses slope more often (position or pitch error), and "
+        "a tuned No-PPC does not beat PPC-RL; does not hold: neither larger nor "
+        "more oscillatory; partly: otherwise",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def no_rl(results: dict[str, Any]) -> dict[str, Any]:
@@ -125,98 +165,154 @@ def no_rl(results: dict[str, Any]) -> dict[str, Any]:
         num[f"{cond}_share_ppc_lt_norl"] = share
         num[f"{cond}_no_rl_over_ppc_rl"] = b / a if a and b is not None else None
         ratio = num[f"{cond}_no_rl_over_ppc_rl"]
-        per[cond] = (HOLDS if ratio is not None and ratio >= 1.05 and share >= 0.8
-                     else PARTLY if (ratio is not None and ratio > 1.0) or share >= 0.5
-                     else FAILS)  # fmt: skip
-    num["paper_no_rl_over_ppc_rl"] = (results["paper"]["table3"]["no-rl"]["mse"]
-                                      / results["paper"]["table3"]["ppc-rl"]["mse"])
+        per[cond] = (
+            HOLDS
+            if ratio is not None and ratio >= 1.05 and share >= 0.8
+            else PARTLY
+            if (ratio is not None and ratio > 1.0) or share >= 0.5
+            else FAILS
+        )
+    num["paper_no_rl_over_ppc_rl"] = (
+        results["paper"]["table3"]["no-rl"]["mse"] / results["paper"]["table3"]["ppc-rl"]["mse"]
+    )
     num["per_condition"] = per
-    verdict = (HOLDS if all(v == HOLDS for v in per.values())
-               else FAILS if all(v == FAILS for v in per.values()) else PARTLY)
-    ev = "; ".join(
-        f"{cond}: MSE {_fmt(num[f'{cond}_no_rl_mse'])} m² without RL vs "
-        f"{_fmt(num[f'{cond}_ppc_rl_mse'])} m² with (ratio "
-        f"{_fmt(num[f'{cond}_no_rl_over_ppc_rl'])}, PPC-RL smaller in "
-        f"{num[f'{cond}_share_ppc_lt_norl']:.0%} of seeds)" for cond in ("clean", "disturbed")
-    ) + f"; the paper reports a ratio of {num['paper_no_rl_over_ppc_rl']:.3g}"
-    return _claim("no_rl", "Without RL the accuracy drops", "§4.4, Table 3, Fig. 9b",
-                  "per condition (clean, disturbed): holds if No-RL's mean MSE is ≥ 1.05× "
-                  "PPC-RL's and PPC-RL is smaller in ≥ 80% of seeds; partly if No-RL's mean "
-                  "is larger at all or PPC-RL is smaller in ≥ 50% of seeds; overall holds if "
-                  "it holds in both, does not hold if it fails in both, partly otherwise",
-                  verdict, num, ev)  # fmt: skip
+    verdict = (
+        HOLDS
+        if all(v == HOLDS for v in per.values())
+        else FAILS
+        if all(v == FAILS for v in per.values())
+        else PARTLY
+    )
+    ev = (
+        "; ".join(
+            f"{cond}: MSE {_fmt(num[f'{cond}_no_rl_mse'])} m² without RL vs "
+            f"{_fmt(num[f'{cond}_ppc_rl_mse'])} m² with (ratio "
+            f"{_fmt(num[f'{cond}_no_rl_over_ppc_rl'])}, PPC-RL smaller in "
+            f"{num[f'{cond}_share_ppc_lt_norl']:.0%} of seeds)"
+            for cond in ("clean", "disturbed")
+        )
+        + f"; the paper reports a ratio of {num['paper_no_rl_over_ppc_rl']:.3g}"
+    )
+    return _claim(
+        "no_rl",
+        "Without RL the accuracy drops",
+        "§4.4, Table 3, Fig. 9b",
+        "per condition (clean, disturbed): holds if No-RL's mean MSE is ≥ 1.05× "
+        "PPC-RL's and PPC-RL is smaller in ≥ 80% of seeds; partly if No-RL's mean "
+        "is larger at all or PPC-RL is smaller in ≥ 50% of seeds; overall holds if "
+        "it holds in both, does not hold if it fails in both, partly otherwise",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def ordering(results: dict[str, Any]) -> dict[str, Any]:
     num: dict[str, Any] = {"n_seeds": _n(results)}
     for cond in ("clean", "disturbed"):
         for m in ("mse", "mae"):
-            num[f"{cond}_{m}_share"] = _share(results, cond, "no-ppc", f"omega_whole.{m}",
-                                              "holds")
+            num[f"{cond}_{m}_share"] = _share(results, cond, "no-ppc", f"omega_whole.{m}", "holds")
     num["nominal_paper_order"] = results["nominal"]["match"]["candidates"]["omega_whole"][
-        "paper_order_on_mse"]
-    both = {cond: min(num[f"{cond}_mse_share"], num[f"{cond}_mae_share"])
-            for cond in ("clean", "disturbed")}  # fmt: skip
-    verdict = (HOLDS if all(v >= 0.8 for v in both.values())
-               else PARTLY if any(v >= 0.5 for v in both.values()) or num["nominal_paper_order"]
-               else FAILS)  # fmt: skip
-    ev = (f"PPC-RL < No-RL < No-PPC (same c) on raw-ω MSE / MAE in "
-          f"{num['clean_mse_share']:.0%} / {num['clean_mae_share']:.0%} of {num['n_seeds']} "
-          f"clean seeds and {num['disturbed_mse_share']:.0%} / "
-          f"{num['disturbed_mae_share']:.0%} of disturbed seeds; nominal run in the paper's "
-          f"order on MSE: {'yes' if num['nominal_paper_order'] else 'no'}")
-    return _claim("ordering", "PPC-RL has the smallest MSE, RMSE and MAE: "
-                  "PPC-RL < No-RL < No-PPC", "§4.4, Table 3",
-                  "holds: the order holds on MSE and MAE in ≥ 80% of seeds in both "
-                  "conditions; partly: in ≥ 50% in one condition, or in the nominal run; "
-                  "does not hold: otherwise", verdict, num, ev)  # fmt: skip
+        "paper_order_on_mse"
+    ]
+    both = {
+        cond: min(num[f"{cond}_mse_share"], num[f"{cond}_mae_share"])
+        for cond in ("clean", "disturbed")
+    }
+    verdict = (
+        HOLDS
+        if all(v >= 0.8 for v in both.values())
+        else PARTLY
+        if any(v >= 0.5 for v in both.values()) or num["nominal_paper_order"]
+        else FAILS
+    )
+    ev = (
+        f"PPC-RL < No-RL < No-PPC (same c) on raw-ω MSE / MAE in "
+        f"{num['clean_mse_share']:.0%} / {num['clean_mae_share']:.0%} of {num['n_seeds']} "
+        f"clean seeds and {num['disturbed_mse_share']:.0%} / "
+        f"{num['disturbed_mae_share']:.0%} of disturbed seeds; nominal run in the paper's "
+        f"order on MSE: {'yes' if num['nominal_paper_order'] else 'no'}"
+    )
+    return _claim(
+        "ordering",
+        "PPC-RL has the smallest MSE, RMSE and MAE: PPC-RL < No-RL < No-PPC",
+        "§4.4, Table 3",
+        "holds: the order holds on MSE and MAE in ≥ 80% of seeds in both "
+        "conditions; partly: in ≥ 50% in one condition, or in the nominal run; "
+        "does not hold: otherwise",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def magnitudes(results: dict[str, Any]) -> dict[str, Any]:
-    sets = {"nominal": results["nominal"]["match"],
-            "clean_seeds": results["seeds"]["clean"]["match"],
-            "disturbed_seeds": results["seeds"]["disturbed"]["match"]}  # fmt: skip
+    sets = {
+        "nominal": results["nominal"]["match"],
+        "clean_seeds": results["seeds"]["clean"]["match"],
+        "disturbed_seeds": results["seeds"]["disturbed"]["match"],
+    }
     num: dict[str, Any] = {}
     for k, m in sets.items():
         num[f"{k}_matching"] = list(m["matching"])
         num[f"{k}_closest"] = m["closest"]
-        num[f"{k}_closest_factor"] = (m["candidates"][m["closest"]]["worst_factor"]
-                                      if m["closest"] else None)  # fmt: skip
+        num[f"{k}_closest_factor"] = (
+            m["candidates"][m["closest"]]["worst_factor"] if m["closest"] else None
+        )
     num["match_factor"] = sets["nominal"]["match_factor"]
     any_match = any(num[f"{k}_matching"] for k in sets)
     near = any(f is not None and f <= 10.0 for f in (num[f"{k}_closest_factor"] for k in sets))
     verdict = HOLDS if any_match else PARTLY if near else FAILS
-    ev = "; ".join(
-        f"{k.replace('_', ' ')}: closest candidate {num[f'{k}_closest']} (worst entry off by "
-        f"×{_fmt(num[f'{k}_closest_factor'])})" for k in sets
-    ) + f"; a match needs every entry within ×{num['match_factor']:g}"
+    ev = (
+        "; ".join(
+            f"{k.replace('_', ' ')}: closest candidate {num[f'{k}_closest']} (worst entry off by "
+            f"×{_fmt(num[f'{k}_closest_factor'])})"
+            for k in sets
+        )
+        + f"; a match needs every entry within ×{num['match_factor']:g}"
+    )
     t3 = results["paper"]["table3"]
     mses = " / ".join(f"{t3[c]['mse']:g}" for c in ("ppc-rl", "no-ppc", "no-rl"))
-    return _claim("magnitudes", f"Table 3's magnitudes (MSE {mses})",
-                  "Table 3",
-                  "holds: some candidate (raw ω, e or ω/ζ; whole run or steady window) puts all "
-                  "nine entries within the match factor of the paper's; partly: the closest "
-                  "is within ×10; does not hold: otherwise", verdict, num, ev)  # fmt: skip
+    return _claim(
+        "magnitudes",
+        f"Table 3's magnitudes (MSE {mses})",
+        "Table 3",
+        "holds: some candidate (raw ω, e or ω/ζ; whole run or steady window) puts all "
+        "nine entries within the match factor of the paper's; partly: the closest "
+        "is within ×10; does not hold: otherwise",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def weights(results: dict[str, Any]) -> dict[str, Any]:
     lr = results["nominal"]["learning"]
-    num = {"actor_final_over_initial_max": _max(lr["actor_ratio"]),
-           "critic_final_over_initial_max": _max(lr["critic_ratio"]),
-           "actor_output_final_over_peak_max": _max(lr["actor_out_final_over_peak"])}
+    num = {
+        "actor_final_over_initial_max": _max(lr["actor_ratio"]),
+        "critic_final_over_initial_max": _max(lr["critic_ratio"]),
+        "actor_output_final_over_peak_max": _max(lr["actor_out_final_over_peak"]),
+    }
     a, c = num["actor_final_over_initial_max"], num["critic_final_over_initial_max"]
     small = a is not None and c is not None and a <= 0.1 and c <= 0.1
     down = a is not None and c is not None and a < 1.0 and c < 1.0
     verdict = HOLDS if small else PARTLY if down else FAILS
-    ev = (f"final over initial weight norm ‖χ̂‖: actor ≤ {_fmt(a)}, critic ≤ {_fmt(c)} "
-          f"(worst UAV); the actor output ‖χ̂_aᵀφ‖ ends at "
-          f"{_fmt(num['actor_output_final_over_peak_max'])} of its peak — the weights decay "
-          f"only along φ(e), the rest of each 7×3 matrix never moves")
-    return _claim("weights", "Actor and critic weights converge to small values",
-                  "§4.2, Fig. 5; §4.3, Fig. 8",
-                  "holds: every UAV's final ‖χ̂_a‖ and ‖χ̂_c‖ are ≤ 10% of their initial "
-                  "values; partly: they decrease; does not hold: they do not decrease",
-                  verdict, num, ev)  # fmt: skip
+    ev = (
+        f"final over initial weight norm ‖χ̂‖: actor ≤ {_fmt(a)}, critic ≤ {_fmt(c)} "
+        f"(worst UAV); the actor output ‖χ̂_aᵀφ‖ ends at "
+        f"{_fmt(num['actor_output_final_over_peak_max'])} of its peak — the weights decay "
+        f"only along φ(e), the rest of each 7×3 matrix never moves"
+    )
+    return _claim(
+        "weights",
+        "Actor and critic weights converge to small values",
+        "§4.2, Fig. 5; §4.3, Fig. 8",
+        "holds: every UAV's final ‖χ̂_a‖ and ‖χ̂_c‖ are ≤ 10% of their initial "
+        "values; partly: they decrease; does not hold: they do not decrease",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def _max(xs: list[float | None]) -> float | None:
@@ -226,19 +322,35 @@ def _max(xs: list[float | None]) -> float | None:
 
 def costs(results: dict[str, Any]) -> dict[str, Any]:
     lr = results["nominal"]["learning"]
-    num = {"final_over_initial_max": _max(lr["cost_ratio"]),
-           "largest_rise_over_initial": _max(lr["cost_max_rise"]),
-           "nonincreasing_share_min": min(lr["cost_nonincreasing"])}
+    num = {
+        "final_over_initial_max": _max(lr["cost_ratio"]),
+        "largest_rise_over_initial": _max(lr["cost_max_rise"]),
+        "nonincreasing_share_min": min(lr["cost_nonincreasing"]),
+    }
     r, rise = num["final_over_initial_max"], num["largest_rise_over_initial"]
-    verdict = (HOLDS if r is not None and rise is not None and r <= 0.01 and rise <= 0.1
-               else PARTLY if r is not None and r < 1.0 else FAILS)  # fmt: skip
-    ev = (f"V = eᵀe + UᵀU ends at ≤ {_fmt(r)} of V(0) for every UAV; its largest rise above "
-          f"the running minimum is {_fmt(rise)} of V(0); V does not increase on "
-          f"≥ {num['nonincreasing_share_min']:.1%} of steps")
-    return _claim("costs", "The costs V_i decrease", "§4.2, Fig. 6",
-                  "holds: V(end) ≤ 1% of V(0) and no rise above its running minimum larger "
-                  "than 10% of V(0), for every UAV; partly: V(end) < V(0); does not hold: "
-                  "otherwise", verdict, num, ev)  # fmt: skip
+    verdict = (
+        HOLDS
+        if r is not None and rise is not None and r <= 0.01 and rise <= 0.1
+        else PARTLY
+        if r is not None and r < 1.0
+        else FAILS
+    )
+    ev = (
+        f"V = eᵀe + UᵀU ends at ≤ {_fmt(r)} of V(0) for every UAV; its largest rise above "
+        f"the running minimum is {_fmt(rise)} of V(0); V does not increase on "
+        f"≥ {num['nonincreasing_share_min']:.1%} of steps"
+    )
+    return _claim(
+        "costs",
+        "The costs V_i decrease",
+        "§4.2, Fig. 6",
+        "holds: V(end) ≤ 1% of V(0) and no rise above its running minimum larger "
+        "than 10% of V(0), for every UAV; partly: V(end) < V(0); does not hold: "
+        "otherwise",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def _case(results: dict[str, Any], name: str) -> dict[str, Any]:
@@ -257,90 +369,162 @@ def gains(results: dict[str, Any]) -> dict[str, Any]:
     base = conv["nominal"]
     faster = {n: _lt(conv[n], base) for n in ("high-kc", "high-ka")}
     slower_low = _lt(base, conv["low-kc"])
-    more = {n: rev[n] > rev["nominal"] or ovs[n] > 1.1 * ovs["nominal"]
-            for n in ("high-kc", "high-ka")}  # fmt: skip
-    num = {"convergence_time_s": conv, "reversals": rev, "weight_overshoot": ovs,
-           "seed_mean_convergence_time_s": seed_conv, "faster": faster,
-           "low_kc_slower": slower_low, "more_oscillation": more}  # fmt: skip
+    more = {
+        n: rev[n] > rev["nominal"] or ovs[n] > 1.1 * ovs["nominal"] for n in ("high-kc", "high-ka")
+    }
+    num = {
+        "convergence_time_s": conv,
+        "reversals": rev,
+        "weight_overshoot": ovs,
+        "seed_mean_convergence_time_s": seed_conv,
+        "faster": faster,
+        "low_kc_slower": slower_low,
+        "more_oscillation": more,
+    }
     fast_ok = all(faster.values()) and slower_low
     osc_ok = all(more.values())
-    verdict = (HOLDS if fast_ok and osc_ok
-               else FAILS if not any(faster.values()) and not any(more.values()) else PARTLY)
-    ev = ("nominal runs, convergence of ‖χ̂_aᵀφ‖: " + ", ".join(
-        f"{n} {_fmt(conv[n])} s" for n in cases) + "; reversals: " + ", ".join(
-        f"{n} {_fmt(rev[n])}" for n in cases) + "; weight overshoot: " + ", ".join(
-        f"{n} {ovs[n]:.1%}" for n in cases) + "; mean over seeds: " + ", ".join(
-        f"{n} {_fmt(seed_conv[n])} s" for n in cases))  # fmt: skip
-    return _claim("gains", "Larger learning gains converge faster, with more oscillation",
-                  "§4.3, Table 2, Fig. 8",
-                  "holds: raising k_c or k_a shortens the convergence time, lowering k_c "
-                  "lengthens it, and both raised cases reverse more often or overshoot > 10% "
-                  "more than nominal; does not hold: neither raised case is faster nor more "
-                  "oscillatory; partly: otherwise (nominal runs)", verdict, num, ev)
+    verdict = (
+        HOLDS
+        if fast_ok and osc_ok
+        else FAILS
+        if not any(faster.values()) and not any(more.values())
+        else PARTLY
+    )
+    ev = (
+        "nominal runs, convergence of ‖χ̂_aᵀφ‖: "
+        + ", ".join(f"{n} {_fmt(conv[n])} s" for n in cases)
+        + "; reversals: "
+        + ", ".join(f"{n} {_fmt(rev[n])}" for n in cases)
+        + "; weight overshoot: "
+        + ", ".join(f"{n} {ovs[n]:.1%}" for n in cases)
+        + "; mean over seeds: "
+        + ", ".join(f"{n} {_fmt(seed_conv[n])} s" for n in cases)
+    )
+    return _claim(
+        "gains",
+        "Larger learning gains converge faster, with more oscillation",
+        "§4.3, Table 2, Fig. 8",
+        "holds: raising k_c or k_a shortens the convergence time, lowering k_c "
+        "lengthens it, and both raised cases reverse more often or overshoot > 10% "
+        "more than nominal; does not hold: neither raised case is faster nor more "
+        "oscillatory; partly: otherwise (nominal runs)",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def stable(results: dict[str, Any]) -> dict[str, Any]:
     rows = results["table2"]["cases"]
-    num = {"diverged": sum(int(c["nominal"]["diverged"]) + c["seeds"]["diverged_runs"]
-                           for c in rows),
-           "not_converged": sum(c["seeds"]["error_not_converged"] for c in rows),
-           "runs_with_violations": sum(c["seeds"]["runs_with_violations"]
-                                       + int(c["nominal"]["funnel_violations"] > 0)
-                                       for c in rows),
-           "runs": sum(1 + c["seeds"]["convergence_time_s"]["n"]
-                       + c["seeds"]["convergence_time_s"]["n_missing"] for c in rows),
-           "violating_24": [c["case"] for c in rows if not c["meets_condition_24"]]}
-    verdict = (FAILS if num["diverged"] else PARTLY if num["not_converged"] else HOLDS)
-    ev = (f"{num['runs']} runs over the four gain cases ({', '.join(num['violating_24'])} "
-          f"break condition (24)): {num['diverged']} diverged, {num['not_converged']} did "
-          f"not bring every error within μ∞, {num['runs_with_violations']} left the funnel "
-          f"at some time")  # fmt: skip
-    return _claim("stable", "All tested learning-gain cases remain stable", "§4.3, Table 2",
-                  "holds: no run diverges and every run's error ends within μ∞; partly: none "
-                  "diverges but some error does not settle; does not hold: a run diverges",
-                  verdict, num, ev)  # fmt: skip
+    num = {
+        "diverged": sum(int(c["nominal"]["diverged"]) + c["seeds"]["diverged_runs"] for c in rows),
+        "not_converged": sum(c["seeds"]["error_not_converged"] for c in rows),
+        "runs_with_violations": sum(
+            c["seeds"]["runs_with_violations"] + int(c["nominal"]["funnel_violations"] > 0)
+            for c in rows
+        ),
+        "runs": sum(
+            1
+            + c["seeds"]["convergence_time_s"]["n"]
+            + c["seeds"]["convergence_time_s"]["n_missing"]
+            for c in rows
+        ),
+        "violating_24": [c["case"] for c in rows if not c["meets_condition_24"]],
+    }
+    verdict = FAILS if num["diverged"] else PARTLY if num["not_converged"] else HOLDS
+    ev = (
+        f"{num['runs']} runs over the four gain cases ({', '.join(num['violating_24'])} "
+        f"break condition (24)): {num['diverged']} diverged, {num['not_converged']} did "
+        f"not bring every error within μ∞, {num['runs_with_violations']} left the funnel "
+        f"at some time"
+    )
+    return _claim(
+        "stable",
+        "All tested learning-gain cases remain stable",
+        "§4.3, Table 2",
+        "holds: no run diverges and every run's error ends within μ∞; partly: none "
+        "diverges but some error does not settle; does not hold: a run diverges",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def energy(results: dict[str, Any]) -> dict[str, Any]:
     e = {n: _mean(results, "clean", n, "control_energy") for n in ("ppc-rl", *ABLATIONS)}
     ed = {n: _mean(results, "disturbed", n, "control_energy") for n in ("ppc-rl", *ABLATIONS)}
     lower = [n for n in ABLATIONS if _lt(e["ppc-rl"], e[n])]
-    num = {"clean_control_energy": e, "disturbed_control_energy": ed,
-           "ppc_rl_lower_than": lower}
+    num = {"clean_control_energy": e, "disturbed_control_energy": ed, "ppc_rl_lower_than": lower}
     verdict = HOLDS if len(lower) == len(ABLATIONS) else PARTLY if lower else FAILS
-    ev = ("mean Σ∫UᵀU dt (m²/s), clean: " + ", ".join(f"{n} {_fmt(v)}" for n, v in e.items())
-          + "; disturbed: " + ", ".join(f"{n} {_fmt(v)}" for n, v in ed.items()))
-    return _claim("energy", "The method is energy-efficient (control energy)",
-                  "Abstract, Conclusions",
-                  "holds: PPC-RL's mean control energy (clean seeds) is below No-RL's and both "
-                  "No-PPC variants'; partly: below some; does not hold: below none",
-                  verdict, num, ev)  # fmt: skip
+    ev = (
+        "mean Σ∫UᵀU dt (m²/s), clean: "
+        + ", ".join(f"{n} {_fmt(v)}" for n, v in e.items())
+        + "; disturbed: "
+        + ", ".join(f"{n} {_fmt(v)}" for n, v in ed.items())
+    )
+    return _claim(
+        "energy",
+        "The method is energy-efficient (control energy)",
+        "Abstract, Conclusions",
+        "holds: PPC-RL's mean control energy (clean seeds) is below No-RL's and both "
+        "No-PPC variants'; partly: below some; does not hold: below none",
+        verdict,
+        num,
+        ev,
+    )
 
 
 def literal(results: dict[str, Any]) -> dict[str, Any]:
     r = results["nominal"]["runs"]["literal"]
     mu_inf = results["plan"].get("mu_inf", 0.2)
     st = results["seeds"]["clean"]["stats"]["literal"]
-    num = {"steady_rmse": r["steady_rmse"], "initial_rms": r["initial_rms"],
-           "max_funnel_ratio": r["max_funnel_ratio"], "mu_inf": mu_inf,
-           "seed_runs_not_converged": st["runs_not_converged"],
-           "seed_steady_rmse_mean": st["steady_rmse"]["mean"]}
+    num = {
+        "steady_rmse": r["steady_rmse"],
+        "initial_rms": r["initial_rms"],
+        "max_funnel_ratio": r["max_funnel_ratio"],
+        "mu_inf": mu_inf,
+        "seed_runs_not_converged": st["runs_not_converged"],
+        "seed_steady_rmse_mean": st["steady_rmse"]["mean"],
+    }
     s, i = r["steady_rmse"], r["initial_rms"]
-    verdict = (HOLDS if s is not None and s <= mu_inf and r["funnel_violations"] == 0
-               else PARTLY if s is not None and i and s <= 0.5 * i else FAILS)
-    ev = (f"law (22) as printed (plus a leader feed-forward): steady RMSE {_fmt(s)} m from an "
-          f"initial RMS error of {_fmt(i)} m (μ∞ = {mu_inf:g} m), worst |ω|/ζ "
-          f"{_fmt(r['max_funnel_ratio'])}; {num['seed_runs_not_converged']} of the seeded "
-          f"runs never settle (mean steady RMSE {_fmt(num['seed_steady_rmse_mean'])} m)")
-    return _claim("literal", "The printed law (22) regulates the formation position",
-                  "§3, eq. (22)",
-                  "holds: the literal law's steady RMSE ≤ μ∞ with no funnel violation; "
-                  "partly: it at least halves the initial RMS error; does not hold: otherwise",
-                  verdict, num, ev)  # fmt: skip
+    verdict = (
+        HOLDS
+        if s is not None and s <= mu_inf and r["funnel_violations"] == 0
+        else PARTLY
+        if s is not None and i and s <= 0.5 * i
+        else FAILS
+    )
+    ev = (
+        f"law (22) as printed (plus a leader feed-forward): steady RMSE {_fmt(s)} m from an "
+        f"initial RMS error of {_fmt(i)} m (μ∞ = {mu_inf:g} m), worst |ω|/ζ "
+        f"{_fmt(r['max_funnel_ratio'])}; {num['seed_runs_not_converged']} of the seeded "
+        f"runs never settle (mean steady RMSE {_fmt(num['seed_steady_rmse_mean'])} m)"
+    )
+    return _claim(
+        "literal",
+        "The printed law (22) regulates the formation position",
+        "§3, eq. (22)",
+        "holds: the literal law's steady RMSE ≤ μ∞ with no funnel violation; "
+        "partly: it at least halves the initial RMS error; does not hold: otherwise",
+        verdict,
+        num,
+        ev,
+    )
 
 
-CHECKS = (bounds, no_ppc, no_rl, ordering, magnitudes, weights, costs, gains, stable, energy,
-          literal)  # fmt: skip
+CHECKS = (
+    bounds,
+    no_ppc,
+    no_rl,
+    ordering,
+    magnitudes,
+    weights,
+    costs,
+    gains,
+    stable,
+    energy,
+    literal,
+)
 
 
 def evaluate_claims(results: dict[str, Any]) -> list[dict[str, Any]]:

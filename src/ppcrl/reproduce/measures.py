@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 
-CITATION = ("Qiang, Han, Sun, \"Learning-Based Optimal Control for Multiple Fixed-Wing UAVs "
-            "with Prescribed Performance\", Machines 2026, 14, 583")
+CITATION = (
+    'Qiang, Han, Sun, "Learning-Based Optimal Control for Multiple Fixed-Wing UAVs '
+    'with Prescribed Performance", Machines 2026, 14, 583'
+)
 #: Table 3 of the paper: MSE, RMSE, MAE per configuration.
 PAPER_TABLE3: dict[str, dict[str, float]] = {
     "ppc-rl": {"mse": 0.000999, "rmse": 0.031613, "mae": 0.009885},
@@ -26,11 +28,15 @@ PAPER_TABLE3: dict[str, dict[str, float]] = {
 PAPER_TABLE2: list[dict[str, Any]] = [
     {"case": "nominal", "k_c": 0.8, "k_a": 1.0, "convergence_time_s": 11.7, "oscillation": "low"},
     {"case": "low-kc", "k_c": 0.4, "k_a": 1.0, "convergence_time_s": 17.0, "oscillation": "low"},
-    {"case": "high-kc", "k_c": 1.2, "k_a": 1.0, "convergence_time_s": 8.8,
-     "oscillation": "medium"},
-    {"case": "high-ka", "k_c": 0.8, "k_a": 1.2, "convergence_time_s": 13.0,
-     "oscillation": "medium"},
-]  # fmt: skip
+    {"case": "high-kc", "k_c": 1.2, "k_a": 1.0, "convergence_time_s": 8.8, "oscillation": "medium"},
+    {
+        "case": "high-ka",
+        "k_c": 0.8,
+        "k_a": 1.2,
+        "convergence_time_s": 13.0,
+        "oscillation": "medium",
+    },
+]
 
 #: Table 3 candidates: (key, window, metric-suffix, description).
 CANDIDATES: list[tuple[str, str, str, str]] = [
@@ -129,8 +135,12 @@ def stats(values: Iterable[Any]) -> dict[str, Any]:
     if n == 0:
         out.update(mean=None, std=None, min=None, max=None)
         return out
-    out.update(mean=float(vals.mean()), std=float(vals.std(ddof=1)) if n > 1 else 0.0,
-               min=float(vals.min()), max=float(vals.max()))  # fmt: skip
+    out.update(
+        mean=float(vals.mean()),
+        std=float(vals.std(ddof=1)) if n > 1 else 0.0,
+        min=float(vals.min()),
+        max=float(vals.max()),
+    )
     return out
 
 
@@ -155,8 +165,10 @@ def log_ratio(measured: float | None, paper: float) -> float | None:
     return math.log10(measured / paper)
 
 
-def match_candidates(values: dict[str, dict[str, dict[str, float | None]]],
-                     configs: Sequence[str] = ("ppc-rl", "no-ppc", "no-rl")) -> dict[str, Any]:
+def match_candidates(
+    values: dict[str, dict[str, dict[str, float | None]]],
+    configs: Sequence[str] = ("ppc-rl", "no-ppc", "no-rl"),
+) -> dict[str, Any]:
     """Compare each candidate with the paper's Table 3.
 
     values: {config: {candidate: {mse, rmse, mae}}}. For each candidate: the log10 ratios
@@ -175,7 +187,8 @@ def match_candidates(values: dict[str, dict[str, dict[str, float | None]]],
                 ratios[cfg][m] = r
                 worst = None if r is None or worst is None else max(worst, abs(r))
         mse = [values[cfg][key]["mse"] for cfg in ("ppc-rl", "no-rl", "no-ppc")]
-        ordered = all(v is not None for v in mse) and mse[0] < mse[1] < mse[2]  # type: ignore[operator]
+        known = [v for v in mse if v is not None]
+        ordered = len(known) == 3 and known[0] < known[1] < known[2]
         res[key] = {
             "description": desc,
             "log10_ratio": ratios,
@@ -184,11 +197,18 @@ def match_candidates(values: dict[str, dict[str, dict[str, float | None]]],
             "matches": worst is not None and worst <= math.log10(MATCH_FACTOR),
             "paper_order_on_mse": bool(ordered),
         }
-    scored = [(v["worst_abs_log10_ratio"], k) for k, v in res.items()
-              if v["worst_abs_log10_ratio"] is not None]  # fmt: skip
+    scored = [
+        (v["worst_abs_log10_ratio"], k)
+        for k, v in res.items()
+        if v["worst_abs_log10_ratio"] is not None
+    ]
     closest = min(scored)[1] if scored else None
-    return {"candidates": res, "matching": [k for k, v in res.items() if v["matches"]],
-            "closest": closest, "match_factor": MATCH_FACTOR}  # fmt: skip
+    return {
+        "candidates": res,
+        "matching": [k for k, v in res.items() if v["matches"]],
+        "closest": closest,
+        "match_factor": MATCH_FACTOR,
+    }
 
 
 def quadratic_cost(metrics: dict[str, Any], n_uavs: int, dt: float) -> float | None:

@@ -34,9 +34,12 @@ def _funnel(ax: Any, t: np.ndarray, zeta: np.ndarray, label: str = "±ζ (PPC bo
 def fig3d(res: "Result", tuned: "Result", path: Path) -> str:
     """Fig. 3d: ω_z without PPC (same c, tuned c), with the funnel it does not enforce."""
     fig = Figure(figsize=(8, 5.6))
-    for k, (r, title) in enumerate(((res, f"(a) No-PPC, same c = {res.scenario.controller.c:g}"),
-                                    (tuned, f"(b) No-PPC, tuned c = "
-                                            f"{tuned.scenario.controller.c:g}"))):
+    for k, (r, title) in enumerate(
+        (
+            (res, f"(a) No-PPC, same c = {res.scenario.controller.c:g}"),
+            (tuned, f"(b) No-PPC, tuned c = {tuned.scenario.controller.c:g}"),
+        )
+    ):
         ax = fig.add_subplot(2, 1, k + 1)
         keep = r.valid
         t = r.t[keep]
@@ -57,8 +60,7 @@ def fig4d(no_ppc: "Result", ppc: "Result", path: Path) -> str:
         keep = r.valid
         t = r.t[keep]
         uav_lines(ax, t, np.degrees(r.attitude_errors()["dtheta"][keep]), "Δθ (deg)")
-        ax.set_title(title + " (the position-level design puts no funnel on pitch)",
-                     fontsize=9)
+        ax.set_title(title + " (the position-level design puts no funnel on pitch)", fontsize=9)
         ax.legend(fontsize=7, ncol=4, loc="upper right")
     fig.axes[-1].set_xlabel("t (s)")
     fig.suptitle("Fig. 4d analogue: pitch error without prescribed performance control")
@@ -77,14 +79,20 @@ def fig8(runs: dict[str, "Result"], cases: list[dict[str, Any]], path: Path) -> 
         m = r.log.shape[2] if r.log is not None else 0
         for i in range(m):
             for j in range(r.nodes):
-                ax.plot(t, r.series(f"wa_{j + 1}")[keep, i], lw=0.7, color=f"C{i % 10}",
-                        label=f"UAV {i + 1}" if j == 0 else None)
+                ax.plot(
+                    t,
+                    r.series(f"wa_{j + 1}")[keep, i],
+                    lw=0.7,
+                    color=f"C{i % 10}",
+                    label=f"UAV {i + 1}" if j == 0 else None,
+                )
         tc = case["nominal"]["convergence_time_s"]
         if tc is not None:
             ax.axvline(tc, color="k", ls=":", lw=1, label="convergence of ‖χ̂_aᵀφ‖")
         flag = "meets (24)" if case["meets_condition_24"] else "violates (24)"
-        ax.set_title(f"({letters[k]}) k_c = {case['k_c']:g}, k_a = {case['k_a']:g} ({flag})",
-                     fontsize=9)
+        ax.set_title(
+            f"({letters[k]}) k_c = {case['k_c']:g}, k_a = {case['k_a']:g} ({flag})", fontsize=9
+        )
         ax.set_xlabel("t (s)")
         ax.set_ylabel("actor weights χ̂_a (–)")
         ax.grid(alpha=0.3)
@@ -94,8 +102,12 @@ def fig8(runs: dict[str, "Result"], cases: list[dict[str, Any]], path: Path) -> 
     return _save(fig, path)
 
 
-def fig9(nominal: dict[str, "Result"], curves: dict[str, dict[str, np.ndarray]],
-         labels: dict[str, str], path: Path) -> str:
+def fig9(
+    nominal: dict[str, "Result"],
+    curves: dict[str, dict[str, np.ndarray]],
+    labels: dict[str, str],
+    path: Path,
+) -> str:
     """Fig. 9: RMS position error of the ablation cases (nominal run and over seeds)."""
     fig = Figure(figsize=(8, 8.4))
     ref = nominal["ppc-rl"]
@@ -103,11 +115,11 @@ def fig9(nominal: dict[str, "Result"], curves: dict[str, dict[str, np.ndarray]],
     t = ref.t[keep]
     zeta = ref.series("zeta_x")[keep].max(axis=1)
     mu_inf = float(ref.scenario.funnel.mu_inf)
-    panels = (("(a) without prescribed performance control", ("ppc-rl", "no-ppc",
-                                                              "no-ppc-tuned")),
-              ("(b) without reinforcement learning", ("ppc-rl", "no-rl")))  # fmt: skip
-    colours = {"ppc-rl": "C0", "no-rl": "C2", "no-ppc": "C3", "no-ppc-tuned": "C1",
-               "literal": "C7"}  # fmt: skip
+    panels = (
+        ("(a) without prescribed performance control", ("ppc-rl", "no-ppc", "no-ppc-tuned")),
+        ("(b) without reinforcement learning", ("ppc-rl", "no-rl")),
+    )
+    colours = {"ppc-rl": "C0", "no-rl": "C2", "no-ppc": "C3", "no-ppc-tuned": "C1", "literal": "C7"}
     for k, (title, names) in enumerate(panels):
         ax = fig.add_subplot(3, 1, k + 1)
         for n in names:

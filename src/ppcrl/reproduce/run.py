@@ -42,8 +42,10 @@ def clean_json(x: Any) -> Any:
 
 
 def write_json(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(clean_json(data), indent=1, ensure_ascii=False,
-                               allow_nan=False) + "\n", encoding="utf-8")  # fmt: skip
+    path.write_text(
+        json.dumps(clean_json(data), indent=1, ensure_ascii=False, allow_nan=False) + "\n",
+        encoding="utf-8",
+    )
 
 
 def write_figures(data: StudyData, fig_dir: Path) -> list[str]:
@@ -53,12 +55,17 @@ def write_figures(data: StudyData, fig_dir: Path) -> list[str]:
     fig_dir.mkdir(parents=True, exist_ok=True)
     nom = data.nominal
     paths = list(run_figures(nom["ppc-rl"], fig_dir))
-    paths.append(plots.fig3d(nom["no-ppc"], nom["no-ppc-tuned"],
-                             fig_dir / "fig3d_z_error_no_ppc.png"))
-    paths.append(plots.fig4d(nom["no-ppc"], nom["ppc-rl"],
-                             fig_dir / "fig4d_pitch_error_no_ppc.png"))
-    paths.append(plots.fig8(data.gains, data.results["table2"]["cases"],
-                            fig_dir / "fig8_actor_weights_gains.png"))
+    paths.append(
+        plots.fig3d(nom["no-ppc"], nom["no-ppc-tuned"], fig_dir / "fig3d_z_error_no_ppc.png")
+    )
+    paths.append(
+        plots.fig4d(nom["no-ppc"], nom["ppc-rl"], fig_dir / "fig4d_pitch_error_no_ppc.png")
+    )
+    paths.append(
+        plots.fig8(
+            data.gains, data.results["table2"]["cases"], fig_dir / "fig8_actor_weights_gains.png"
+        )
+    )
     paths.append(plots.fig9(nom, data.curves, LABELS, fig_dir / "fig9_ablation.png"))
     return paths
 
@@ -103,7 +110,7 @@ def run_reproduce(out: Path, quick: bool = False, console: Console | None = None
         "runs": res["plan"]["runs"],
         "figures": [str(Path(p).relative_to(out)) for p in figs],
         "wall_time_s": time.perf_counter() - t0,
-    }  # fmt: skip
+    }
     write_json(out / "results.json", res)
     blocks = report.build(res)
     (out / "report.md").write_text(report.to_markdown(blocks), encoding="utf-8")

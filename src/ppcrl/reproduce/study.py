@@ -69,23 +69,37 @@ class StudyPlan:
 
     @classmethod
     def full(cls) -> "StudyPlan":
-        return cls(quick=False, duration=60.0, seeds=tuple(range(1, 41)),
-                   tune_seeds=tuple(range(1001, 1009)),
-                   c_grid=(0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2))  # fmt: skip
+        return cls(
+            quick=False,
+            duration=60.0,
+            seeds=tuple(range(1, 41)),
+            tune_seeds=tuple(range(1001, 1009)),
+            c_grid=(0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2),
+        )
 
     @classmethod
     def quick_plan(cls) -> "StudyPlan":
-        return cls(quick=True, duration=10.0, seeds=(1, 2, 3), tune_seeds=(1001, 1002),
-                   c_grid=(0.1, 0.4, 1.6))  # fmt: skip
+        return cls(
+            quick=True,
+            duration=10.0,
+            seeds=(1, 2, 3),
+            tune_seeds=(1001, 1002),
+            c_grid=(0.1, 0.4, 1.6),
+        )
 
     def describe(self) -> dict[str, Any]:
         return {
-            "quick": self.quick, "duration_s": self.duration, "n_seeds": len(self.seeds),
-            "seeds": list(self.seeds), "tune_seeds": list(self.tune_seeds),
-            "c_grid": list(self.c_grid), "initial_error_fraction": self.initial_fraction,
-            "seed_log_every": self.seed_log_every, "gain_log_every": self.gain_log_every,
+            "quick": self.quick,
+            "duration_s": self.duration,
+            "n_seeds": len(self.seeds),
+            "seeds": list(self.seeds),
+            "tune_seeds": list(self.tune_seeds),
+            "c_grid": list(self.c_grid),
+            "initial_error_fraction": self.initial_fraction,
+            "seed_log_every": self.seed_log_every,
+            "gain_log_every": self.gain_log_every,
             "disturbed_overrides": self.disturbed,
-        }  # fmt: skip
+        }
 
 
 def base(plan: StudyPlan, extra: dict[str, Any] | None = None) -> Scenario:
@@ -107,8 +121,10 @@ def seeded_errors(sc: Scenario, seed: int, fraction: float) -> np.ndarray:
 def seeded_overrides(plan: StudyPlan, seed: int) -> dict[str, Any]:
     sc = base(plan)
     err = seeded_errors(sc, seed, plan.initial_fraction)
-    ov: dict[str, Any] = {"sim.seed": seed,
-                          "followers.initial_error_fraction": plan.initial_fraction}
+    ov: dict[str, Any] = {
+        "sim.seed": seed,
+        "followers.initial_error_fraction": plan.initial_fraction,
+    }
     for i, row in enumerate(err):
         ov[f"followers.uavs.{i}.initial_error"] = [float(x) for x in row]
     return ov
@@ -124,8 +140,11 @@ def config_overrides(name: str, c_tuned: float | None) -> dict[str, Any]:
 
 
 def gain_overrides(k_c: float, k_a: float) -> dict[str, Any]:
-    return {"controller.k_c": k_c, "controller.k_a": k_a,
-            "controller.allow_gain_violation": not ms.gain_condition(k_c, k_a)}  # fmt: skip
+    return {
+        "controller.k_c": k_c,
+        "controller.k_a": k_a,
+        "controller.allow_gain_violation": not ms.gain_condition(k_c, k_a),
+    }
 
 
 # ---------------------------------------------------------------- per-run summaries
@@ -135,9 +154,22 @@ def summary(res: Result) -> dict[str, Any]:
     """The numbers of one run the study uses (from metrics, no time series needed)."""
     m = res.metrics
     sc = res.scenario
-    out: dict[str, Any] = {k: ms.finite(m[k]) for k in (
-        "mse", "rmse", "mae", "steady_mse", "steady_rmse", "steady_mae", "max_funnel_ratio",
-        "control_energy", "cost_integral", "convergence_time_s", "min_separation_m")}  # fmt: skip
+    out: dict[str, Any] = {
+        k: ms.finite(m[k])
+        for k in (
+            "mse",
+            "rmse",
+            "mae",
+            "steady_mse",
+            "steady_rmse",
+            "steady_mae",
+            "max_funnel_ratio",
+            "control_energy",
+            "cost_integral",
+            "convergence_time_s",
+            "min_separation_m",
+        )
+    }
     out["funnel_violations"] = int(m["funnel_violations"])
     out["diverged"] = bool(m["diverged"])
     out["cost_J"] = ms.quadratic_cost(m, sc.followers.count(), sc.sim.dt)
@@ -155,8 +187,9 @@ def error_oscillation(res: Result) -> dict[str, float]:
     logged sample time of the largest |ω_k|/ζ_k (s).
     """
     ok = res.valid
-    q = np.stack([np.abs(res.series(f"omega_{a}")[ok]) / res.series(f"zeta_{a}")[ok]
-                  for a in "xyz"])  # fmt: skip
+    q = np.stack(
+        [np.abs(res.series(f"omega_{a}")[ok]) / res.series(f"zeta_{a}")[ok] for a in "xyz"]
+    )
     t_worst = float(res.t[ok][np.unravel_index(np.nanargmax(q), q.shape)[1]])
     rev: list[int] = []
     ovs: list[float] = []
@@ -169,9 +202,13 @@ def error_oscillation(res: Result) -> dict[str, float]:
             ovs.append(ms.overshoot(w[:, i], relative=False))
     dth = res.attitude_errors()["dtheta"][ok]
     prev = [ms.turning_points(dth[:, i], PITCH_BAND_RAD) for i in range(dth.shape[1])]
-    return {"err_reversals": float(np.mean(rev)), "err_overshoot": float(np.mean(ovs)),
-            "pitch_reversals": float(np.mean(prev)),
-            "initial_rms": float(np.sqrt(np.mean(np.square(w0)))), "t_worst_ratio": t_worst}
+    return {
+        "err_reversals": float(np.mean(rev)),
+        "err_overshoot": float(np.mean(ovs)),
+        "pitch_reversals": float(np.mean(prev)),
+        "initial_rms": float(np.sqrt(np.mean(np.square(w0)))),
+        "t_worst_ratio": t_worst,
+    }
 
 
 def actor_learning(res: Result) -> dict[str, Any]:
@@ -195,9 +232,13 @@ def actor_learning(res: Result) -> dict[str, Any]:
         w = res.series(f"wa_{j + 1}")[ok]
         ovs.extend(ms.overshoot(w[:, i]) for i in range(w.shape[1]))
     slowest = None if any(c is None for c in conv) else max(c for c in conv if c is not None)
-    return {"convergence_time_s": slowest, "per_uav_convergence_s": conv,
-            "reversals": float(np.mean(rev)), "per_uav_reversals": rev,
-            "weight_overshoot": float(np.mean(ovs))}  # fmt: skip
+    return {
+        "convergence_time_s": slowest,
+        "per_uav_convergence_s": conv,
+        "reversals": float(np.mean(rev)),
+        "per_uav_reversals": rev,
+        "weight_overshoot": float(np.mean(ovs)),
+    }
 
 
 def learning_and_costs(res: Result) -> dict[str, Any]:
@@ -214,23 +255,28 @@ def learning_and_costs(res: Result) -> dict[str, Any]:
         out[f"{name}_initial"] = [float(v) for v in s[0]]
         out[f"{name}_final"] = [float(v) for v in s[-1]]
         out[f"{name}_peak"] = [float(v) for v in np.nanmax(s, axis=0)]
-    out["actor_ratio"] = [f / i if i > 0 else None for f, i in
-                          zip(out["actor_norm_final"], out["actor_norm_initial"], strict=True)]
-    out["critic_ratio"] = [f / i if i > 0 else None for f, i in
-                           zip(out["critic_norm_final"], out["critic_norm_initial"],
-                               strict=True)]  # fmt: skip
+    out["actor_ratio"] = [
+        f / i if i > 0 else None
+        for f, i in zip(out["actor_norm_final"], out["actor_norm_initial"], strict=True)
+    ]
+    out["critic_ratio"] = [
+        f / i if i > 0 else None
+        for f, i in zip(out["critic_norm_final"], out["critic_norm_initial"], strict=True)
+    ]
     y = res.series("actor_out_norm")[ok]
     peak = np.nanmax(y, axis=0)
-    out["actor_out_final_over_peak"] = [float(f / p) if p > 0 else 0.0
-                                        for f, p in zip(y[-1], peak, strict=True)]
+    out["actor_out_final_over_peak"] = [
+        float(f / p) if p > 0 else 0.0 for f, p in zip(y[-1], peak, strict=True)
+    ]
     v = res.series("cost_V")[ok]
     v0 = v[0]
     runmin = np.minimum.accumulate(v, axis=0)
     out["cost_initial"] = [float(x) for x in v0]
     out["cost_final"] = [float(x) for x in v[-1]]
     out["cost_ratio"] = [float(f / i) if i > 0 else None for f, i in zip(v[-1], v0, strict=True)]
-    out["cost_max_rise"] = [float(r / i) if i > 0 else None
-                            for r, i in zip((v - runmin).max(axis=0), v0, strict=True)]
+    out["cost_max_rise"] = [
+        float(r / i) if i > 0 else None for r, i in zip((v - runmin).max(axis=0), v0, strict=True)
+    ]
     dv = np.diff(v, axis=0)
     out["cost_nonincreasing"] = [float(x) for x in (dv <= 1e-12 * np.abs(v0)).mean(axis=0)]
     return out
@@ -269,29 +315,43 @@ def _tune(plan: StudyPlan) -> dict[str, Any]:
     for kind in ("no-ppc", "ppc-rl"):
         for c in plan.c_grid:
             for s in plan.tune_seeds:
-                ov = {"sim.duration": plan.duration, **seeded_overrides(plan, s),
-                      "controller.kind": kind, "controller.c": c}  # fmt: skip
+                ov = {
+                    "sim.duration": plan.duration,
+                    **seeded_overrides(plan, s),
+                    "controller.kind": kind,
+                    "controller.c": c,
+                }
                 items.append((f"{kind}|{c}|{s}", ov))
     res = simulate_runs(_resolve_all(items), log_every=0)
     table: dict[str, list[dict[str, Any]]] = {"no-ppc": [], "ppc-rl": []}
     for kind in table:
         for c in plan.c_grid:
-            rs = [summary(r) for (k, _), r in zip(items, res, strict=True)
-                  if k.startswith(f"{kind}|{c}|")]  # fmt: skip
+            rs = [
+                summary(r)
+                for (k, _), r in zip(items, res, strict=True)
+                if k.startswith(f"{kind}|{c}|")
+            ]
             js = [r["cost_J"] for r in rs]
-            table[kind].append({
-                "c": c, "cost_J": ms.stats(js)["mean"] if all(j is not None for j in js)
-                else None, "mse": ms.stats(r["mse"] for r in rs)["mean"],
-                "control_energy": ms.stats(r["control_energy"] for r in rs)["mean"],
-                "violating_runs": sum(r["funnel_violations"] > 0 for r in rs),
-                "diverged_runs": sum(r["diverged"] for r in rs),
-            })  # fmt: skip
+            table[kind].append(
+                {
+                    "c": c,
+                    "cost_J": ms.stats(js)["mean"] if all(j is not None for j in js) else None,
+                    "mse": ms.stats(r["mse"] for r in rs)["mean"],
+                    "control_energy": ms.stats(r["control_energy"] for r in rs)["mean"],
+                    "violating_runs": sum(r["funnel_violations"] > 0 for r in rs),
+                    "diverged_runs": sum(r["diverged"] for r in rs),
+                }
+            )
     best: dict[str, float] = {}
     for kind, rows in table.items():
         ok = [r for r in rows if r["cost_J"] is not None]
         best[kind] = min(ok, key=lambda r: r["cost_J"])["c"] if ok else plan.c_grid[0]
-    return {"objective": "J = Σ_UAVs ∫ (ωᵀω + UᵀU) dt, mean over the tuning seeds",
-            "grid": table, "best_c": best, "c_tuned": best["no-ppc"]}  # fmt: skip
+    return {
+        "objective": "J = Σ_UAVs ∫ (ωᵀω + UᵀU) dt, mean over the tuning seeds",
+        "grid": table,
+        "best_c": best,
+        "c_tuned": best["no-ppc"],
+    }
 
 
 def _ordering(per: dict[str, list[dict[str, Any]]], nopp: str) -> dict[str, Any]:
@@ -310,23 +370,28 @@ def _ordering(per: dict[str, list[dict[str, Any]]], nopp: str) -> dict[str, Any]
                 part["ppc_lt_norl"] += va < vb
                 part["norl_lt_noppc"] += vb < vc
                 part["ppc_lt_noppc"] += va < vc
-            out[f"{key}.{m}"] = {"holds": count, "n": n, "share": count / n if n else None,
-                                 **part}  # fmt: skip
+            out[f"{key}.{m}"] = {"holds": count, "n": n, "share": count / n if n else None, **part}
     return out
 
 
-def _seed_block(plan: StudyPlan, c_tuned: float, extra: dict[str, Any], curves: bool,
-                progress: Progress) -> tuple[dict[str, Any], dict[str, list[dict[str, Any]]],
-                                             dict[str, dict[str, np.ndarray]]]:  # fmt: skip
+def _seed_block(
+    plan: StudyPlan, c_tuned: float, extra: dict[str, Any], curves: bool, progress: Progress
+) -> tuple[dict[str, Any], dict[str, list[dict[str, Any]]], dict[str, dict[str, np.ndarray]]]:
     per: dict[str, list[dict[str, Any]]] = {n: [] for n in CONFIGS}
     rms: dict[str, list[np.ndarray]] = {n: [] for n in CONFIGS}
     t = np.zeros(0)
     for name in CONFIGS:  # one batch per configuration keeps the logs small
-        items = [{"sim.duration": plan.duration, **seeded_overrides(plan, s), **extra,
-                  **config_overrides(name, c_tuned)} for s in plan.seeds]  # fmt: skip
+        items = [
+            {
+                "sim.duration": plan.duration,
+                **seeded_overrides(plan, s),
+                **extra,
+                **config_overrides(name, c_tuned),
+            }
+            for s in plan.seeds
+        ]
         runs = [resolve(load_scenario("paper", overrides=ov)) for ov in items]
-        for ov, r in zip(items, simulate_runs(runs, log_every=plan.seed_log_every),
-                         strict=True):  # fmt: skip
+        for ov, r in zip(items, simulate_runs(runs, log_every=plan.seed_log_every), strict=True):
             row = summary(r)
             row.update(error_oscillation(r))
             row["seed"] = int(ov["sim.seed"])
@@ -334,43 +399,72 @@ def _seed_block(plan: StudyPlan, c_tuned: float, extra: dict[str, Any], curves: 
             if curves:
                 t, y = rms_curve(r)
                 rms[name].append(y)
-    progress(f"seeds ({'disturbed' if extra else 'clean'}): "
-             f"{len(CONFIGS) * len(plan.seeds)} runs")
-    stat_keys = ("mse", "rmse", "mae", "steady_mse", "steady_rmse", "steady_mae",
-                 "max_funnel_ratio", "funnel_violations", "control_energy", "cost_J",
-                 "convergence_time_s", "min_separation_m", "err_reversals", "err_overshoot",
-                 "pitch_reversals")  # fmt: skip
+    progress(f"seeds ({'disturbed' if extra else 'clean'}): {len(CONFIGS) * len(plan.seeds)} runs")
+    stat_keys = (
+        "mse",
+        "rmse",
+        "mae",
+        "steady_mse",
+        "steady_rmse",
+        "steady_mae",
+        "max_funnel_ratio",
+        "funnel_violations",
+        "control_energy",
+        "cost_J",
+        "convergence_time_s",
+        "min_separation_m",
+        "err_reversals",
+        "err_overshoot",
+        "pitch_reversals",
+    )
     st: dict[str, Any] = {}
     for name, rows in per.items():
         st[name] = {k: ms.stats(r[k] for r in rows) for k in stat_keys}
         st[name]["candidates"] = {
-            key: {m: ms.stats(r["candidates"][key][m] for r in rows)
-                  for m in ("mse", "rmse", "mae")}
-            for key, _, _, _ in ms.CANDIDATES}  # fmt: skip
+            key: {
+                m: ms.stats(r["candidates"][key][m] for r in rows) for m in ("mse", "rmse", "mae")
+            }
+            for key, _, _, _ in ms.CANDIDATES
+        }
         st[name]["runs_with_violations"] = sum(r["funnel_violations"] > 0 for r in rows)
-        st[name]["violation_time_s"] = ms.stats(r["t_worst_ratio"] for r in rows
-                                                if r["funnel_violations"] > 0)
+        st[name]["violation_time_s"] = ms.stats(
+            r["t_worst_ratio"] for r in rows if r["funnel_violations"] > 0
+        )
         st[name]["runs_not_converged"] = sum(r["convergence_time_s"] is None for r in rows)
         st[name]["diverged_runs"] = sum(r["diverged"] for r in rows)
-    means = {n: {key: {m: st[n]["candidates"][key][m]["mean"] for m in ("mse", "rmse", "mae")}
-                 for key, _, _, _ in ms.CANDIDATES} for n in st}  # fmt: skip
-    block = {"stats": st, "match": ms.match_candidates(means),
-             "ordering": {"no-ppc": _ordering(per, "no-ppc"),
-                          "no-ppc-tuned": _ordering(per, "no-ppc-tuned")}}  # fmt: skip
+    means = {
+        n: {
+            key: {m: st[n]["candidates"][key][m]["mean"] for m in ("mse", "rmse", "mae")}
+            for key, _, _, _ in ms.CANDIDATES
+        }
+        for n in st
+    }
+    block = {
+        "stats": st,
+        "match": ms.match_candidates(means),
+        "ordering": {
+            "no-ppc": _ordering(per, "no-ppc"),
+            "no-ppc-tuned": _ordering(per, "no-ppc-tuned"),
+        },
+    }
     cv: dict[str, dict[str, np.ndarray]] = {}
     if curves:
         for name, ys in rms.items():
             a = np.array(ys)
-            cv[name] = {"t": t, "mean": np.nanmean(a, axis=0),
-                        "lo": np.nanpercentile(a, 10, axis=0),
-                        "hi": np.nanpercentile(a, 90, axis=0)}  # fmt: skip
+            cv[name] = {
+                "t": t,
+                "mean": np.nanmean(a, axis=0),
+                "lo": np.nanpercentile(a, 10, axis=0),
+                "hi": np.nanpercentile(a, 90, axis=0),
+            }
     return block, per, cv
 
 
 def _gains(plan: StudyPlan, progress: Progress) -> tuple[dict[str, Any], dict[str, Result]]:
-    nominal_items = [(c["case"], {"sim.duration": plan.duration,
-                                  **gain_overrides(c["k_c"], c["k_a"])})
-                     for c in ms.PAPER_TABLE2]  # fmt: skip
+    nominal_items = [
+        (c["case"], {"sim.duration": plan.duration, **gain_overrides(c["k_c"], c["k_a"])})
+        for c in ms.PAPER_TABLE2
+    ]
     nom = simulate_runs(_resolve_all(nominal_items), log_every=1)
     cases = []
     kept: dict[str, Result] = {}
@@ -379,45 +473,60 @@ def _gains(plan: StudyPlan, progress: Progress) -> tuple[dict[str, Any], dict[st
         kept[name] = r
         learn = actor_learning(r)
         g = gain_overrides(case["k_c"], case["k_a"])
-        items = [(name, {"sim.duration": plan.duration, **seeded_overrides(plan, s), **g})
-                 for s in plan.seeds]  # fmt: skip
+        items = [
+            (name, {"sim.duration": plan.duration, **seeded_overrides(plan, s), **g})
+            for s in plan.seeds
+        ]
         rows, sums = [], []
         for x in simulate_runs(_resolve_all(items), log_every=plan.gain_log_every):
             rows.append(actor_learning(x))
             sums.append(summary(x))
-        cases.append({
-            "case": name, "k_c": case["k_c"], "k_a": case["k_a"],
-            "meets_condition_24": ms.gain_condition(case["k_c"], case["k_a"]),
-            "paper_convergence_time_s": case["convergence_time_s"],
-            "paper_oscillation": case["oscillation"],
-            "nominal": {**learn, **{k: summary(r)[k] for k in (
-                "rmse", "max_funnel_ratio", "funnel_violations", "diverged")}},
-            "seeds": {
-                "convergence_time_s": ms.stats(x["convergence_time_s"] for x in rows),
-                "reversals": ms.stats(x["reversals"] for x in rows),
-                "weight_overshoot": ms.stats(x["weight_overshoot"] for x in rows),
-                "not_converged": sum(x["convergence_time_s"] is None for x in rows),
-                "runs_with_violations": sum(x["funnel_violations"] > 0 for x in sums),
-                "error_not_converged": sum(x["convergence_time_s"] is None for x in sums),
-                "diverged_runs": sum(x["diverged"] for x in sums),
-                "rmse": ms.stats(x["rmse"] for x in sums),
-            },
-        })  # fmt: skip
+        cases.append(
+            {
+                "case": name,
+                "k_c": case["k_c"],
+                "k_a": case["k_a"],
+                "meets_condition_24": ms.gain_condition(case["k_c"], case["k_a"]),
+                "paper_convergence_time_s": case["convergence_time_s"],
+                "paper_oscillation": case["oscillation"],
+                "nominal": {
+                    **learn,
+                    **{
+                        k: summary(r)[k]
+                        for k in ("rmse", "max_funnel_ratio", "funnel_violations", "diverged")
+                    },
+                },
+                "seeds": {
+                    "convergence_time_s": ms.stats(x["convergence_time_s"] for x in rows),
+                    "reversals": ms.stats(x["reversals"] for x in rows),
+                    "weight_overshoot": ms.stats(x["weight_overshoot"] for x in rows),
+                    "not_converged": sum(x["convergence_time_s"] is None for x in rows),
+                    "runs_with_violations": sum(x["funnel_violations"] > 0 for x in sums),
+                    "error_not_converged": sum(x["convergence_time_s"] is None for x in sums),
+                    "diverged_runs": sum(x["diverged"] for x in sums),
+                    "rmse": ms.stats(x["rmse"] for x in sums),
+                },
+            }
+        )
     progress(f"gains: {len(ms.PAPER_TABLE2) * (1 + len(plan.seeds))} runs")
     for c in cases:
-        c["oscillation_level"] = oscillation_level(c["nominal"]["reversals"],
-                                                   c["nominal"]["weight_overshoot"])
-    return {"cases": cases, "definitions": {
-        "convergence_time": f"slowest UAV's time after which ‖χ̂_aᵀφ‖ stays below "
-                            f"{ACTOR_CONV_SHARE:.0%} of its peak",
-        "reversals": f"slope sign reversals of ‖χ̂_aᵀφ‖ that move back by at least "
-                     f"{ACTOR_BAND_SHARE:.0%} of its peak, mean over UAVs",
-        "weight_overshoot": "excursion of the actor weights past zero against their initial "
-                            "sign, relative to their initial value, mean over UAVs and nodes",
-        "oscillation_level": "low: ≤ 2 reversals (the output's rise-then-decay and one "
-                             "settle) and weight overshoot < 10%; medium: ≤ 6 reversals and "
-                             "overshoot < 30%; high: otherwise",
-    }}, kept  # fmt: skip
+        c["oscillation_level"] = oscillation_level(
+            c["nominal"]["reversals"], c["nominal"]["weight_overshoot"]
+        )
+    return {
+        "cases": cases,
+        "definitions": {
+            "convergence_time": f"slowest UAV's time after which ‖χ̂_aᵀφ‖ stays below "
+            f"{ACTOR_CONV_SHARE:.0%} of its peak",
+            "reversals": f"slope sign reversals of ‖χ̂_aᵀφ‖ that move back by at least "
+            f"{ACTOR_BAND_SHARE:.0%} of its peak, mean over UAVs",
+            "weight_overshoot": "excursion of the actor weights past zero against their initial "
+            "sign, relative to their initial value, mean over UAVs and nodes",
+            "oscillation_level": "low: ≤ 2 reversals (the output's rise-then-decay and one "
+            "settle) and weight overshoot < 10%; medium: ≤ 6 reversals and "
+            "overshoot < 30%; high: otherwise",
+        },
+    }, kept
 
 
 def oscillation_level(reversals: float, overshoot: float) -> str:
@@ -435,11 +544,15 @@ def run_study(plan: StudyPlan, progress: Progress | None = None) -> StudyData:
     tuning = _tune(plan)
     c_tuned = float(tuning["c_tuned"])
     say(f"tuning: c* = {c_tuned:g} for No-PPC")
-    scen = {name: load_scenario("paper", overrides={"sim.duration": plan.duration,
-                                                    **config_overrides(name, c_tuned)})
-            for name in CONFIGS}  # fmt: skip
-    nominal = dict(zip(CONFIGS, simulate_runs([resolve(scen[n]) for n in CONFIGS],
-                                              log_every=1), strict=True))  # fmt: skip
+    scen = {
+        name: load_scenario(
+            "paper", overrides={"sim.duration": plan.duration, **config_overrides(name, c_tuned)}
+        )
+        for name in CONFIGS
+    }
+    nominal = dict(
+        zip(CONFIGS, simulate_runs([resolve(scen[n]) for n in CONFIGS], log_every=1), strict=True)
+    )
     say("nominal: 5 runs")
     nom_rows = {}
     for name, r in nominal.items():
@@ -451,39 +564,58 @@ def run_study(plan: StudyPlan, progress: Progress | None = None) -> StudyData:
     dist, dist_per, _ = _seed_block(plan, c_tuned, plan.disturbed, False, say)
     gains, gain_runs = _gains(plan, say)
     for name, case in zip([c["case"] for c in gains["cases"]], ms.PAPER_TABLE2, strict=True):
-        scen[f"gain-{name}"] = load_scenario("paper", overrides={
-            "sim.duration": plan.duration, **gain_overrides(case["k_c"], case["k_a"])})
+        scen[f"gain-{name}"] = load_scenario(
+            "paper",
+            overrides={"sim.duration": plan.duration, **gain_overrides(case["k_c"], case["k_a"])},
+        )
     fun = scen["ppc-rl"].funnel
-    n_runs = (2 * len(plan.c_grid) * len(plan.tune_seeds) + len(CONFIGS)
-              + 2 * len(CONFIGS) * len(plan.seeds) + len(ms.PAPER_TABLE2) * (1 + len(plan.seeds)))
+    n_runs = (
+        2 * len(plan.c_grid) * len(plan.tune_seeds)
+        + len(CONFIGS)
+        + 2 * len(CONFIGS) * len(plan.seeds)
+        + len(ms.PAPER_TABLE2) * (1 + len(plan.seeds))
+    )
     results: dict[str, Any] = {
-        "plan": {**plan.describe(), "mu0": fun.mu0, "mu_inf": fun.mu_inf, "rho": fun.rho,
-                 "runs": n_runs},
-        "configs": {n: {"label": LABELS[n], "kind": CONFIGS[n],
-                        "c": float(scen[n].controller.c)} for n in CONFIGS},
-        "paper": {"citation": ms.CITATION, "table3": ms.PAPER_TABLE3,
-                  "table2": ms.PAPER_TABLE2},
+        "plan": {
+            **plan.describe(),
+            "mu0": fun.mu0,
+            "mu_inf": fun.mu_inf,
+            "rho": fun.rho,
+            "runs": n_runs,
+        },
+        "configs": {
+            n: {"label": LABELS[n], "kind": CONFIGS[n], "c": float(scen[n].controller.c)}
+            for n in CONFIGS
+        },
+        "paper": {"citation": ms.CITATION, "table3": ms.PAPER_TABLE3, "table2": ms.PAPER_TABLE2},
         "tuning": tuning,
-        "nominal": {"runs": nom_rows, "match": match,
-                    "learning": learning_and_costs(nominal["ppc-rl"])},
+        "nominal": {
+            "runs": nom_rows,
+            "match": match,
+            "learning": learning_and_costs(nominal["ppc-rl"]),
+        },
         "seeds": {"clean": clean, "disturbed": dist},
         "table2": gains,
         "definitions": {
             "err_reversals": f"slope reversals of each ω_k by ≥ {ERROR_BAND_M} m, mean over "
-                             "UAVs and axes",
+            "UAVs and axes",
             "err_overshoot": "excursion of ω_k past zero against its initial sign (m), mean "
-                             "over UAVs and axes",
-            "pitch_reversals": f"slope reversals of Δθ by ≥ {PITCH_BAND_RAD} rad, mean over "
-                               "UAVs",
+            "over UAVs and axes",
+            "pitch_reversals": f"slope reversals of Δθ by ≥ {PITCH_BAND_RAD} rad, mean over UAVs",
             "cost_J": "Σ_UAVs ∫ (ωᵀω + UᵀU) dt with raw ω (m) and U the commanded velocity "
-                      "minus the leader's (m/s)",
+            "minus the leader's (m/s)",
             "convergence_time_s": "earliest time after which every |ω_k| ≤ μ∞ (metrics)",
             "steady window": "the last sim.steady_fraction (20%) of the horizon",
         },
-    }  # fmt: skip
-    return StudyData(results=results, nominal=nominal, gains=gain_runs, curves=curves,
-                     scenarios=scen,
-                     seed_metrics={"clean": [dict(r, config=n) for n, rs in clean_per.items()
-                                             for r in rs],
-                                   "disturbed": [dict(r, config=n) for n, rs in
-                                                 dist_per.items() for r in rs]})  # fmt: skip
+    }
+    return StudyData(
+        results=results,
+        nominal=nominal,
+        gains=gain_runs,
+        curves=curves,
+        scenarios=scen,
+        seed_metrics={
+            "clean": [dict(r, config=n) for n, rs in clean_per.items() for r in rs],
+            "disturbed": [dict(r, config=n) for n, rs in dist_per.items() for r in rs],
+        },
+    )

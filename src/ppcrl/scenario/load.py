@@ -94,8 +94,9 @@ def apply_overrides(raw: dict[str, Any], overrides: Overrides) -> dict[str, Any]
     return out
 
 
-def format_validation_error(err: ValidationError, top: str = "scenario",
-                            schema: str = "the schema") -> ScenarioError:
+def format_validation_error(
+    err: ValidationError, top: str = "scenario", schema: str = "the schema"
+) -> ScenarioError:
     """The first pydantic error as 'dotted.field: rule' (one line); `top` for the root."""
     first = err.errors()[0]
     loc = ".".join(str(p) for p in first["loc"]) or top

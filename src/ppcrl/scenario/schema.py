@@ -104,8 +104,6 @@ class Rbf(Strict):
         return self
 
 
-
-
 class Controller(Strict):
     kind: ControllerKind = "ppc-rl"
     c: float = Field(0.4, gt=0, description="feedback gain c of (15); see docs/design.md")
@@ -150,8 +148,9 @@ class Disturbance(Strict):
     kind: Literal["none", "constant", "sinusoidal", "random"] = "none"
     amplitude: NonNegVec3 = [0.0, 0.0, 0.0]
     frequency_hz: float = Field(0.1, gt=0, description="sinusoidal frequency")
-    frequency_range_hz: Annotated[list[Annotated[float, Field(gt=0)]],
-                                  Field(min_length=2, max_length=2)] = [0.02, 0.5]
+    frequency_range_hz: Annotated[
+        list[Annotated[float, Field(gt=0)]], Field(min_length=2, max_length=2)
+    ] = [0.02, 0.5]
 
 
 class Wind(Strict):
@@ -236,7 +235,9 @@ class Followers(Strict):
         return self
 
     def count(self) -> int:
-        return len(self.uavs) if self.uavs is not None else self.pattern.count  # type: ignore[union-attr]
+        if self.uavs is not None:
+            return len(self.uavs)
+        return self.pattern.count if self.pattern is not None else 0
 
 
 class Origin(Strict):
