@@ -9,7 +9,7 @@ from ppcrl.bench.naive import run_naive
 from ppcrl.bench.pure import pure
 from ppcrl.bench.reference import run_reference
 from ppcrl.core import layout as L
-from ppcrl.core.controller import control
+from ppcrl.core import step
 from ppcrl.engine import driver
 from ppcrl.engine.batch import build_batch
 from ppcrl.engine.driver import run_batch, run_groups
@@ -22,9 +22,10 @@ def _paper(duration: float):  # type: ignore[no-untyped-def]
 
 
 def test_pure_functions_are_interpreted() -> None:
-    f = pure(control)
-    assert f.__code__ is control.py_func.__code__
-    assert not hasattr(f.__globals__["control_position"], "signatures")
+    f = pure(step.control)
+    assert f.__code__ is step.control.py_func.__code__
+    assert not hasattr(f.__globals__["_position_law"], "signatures")
+    assert pure(step.control, constants={"NN": 5}).__globals__["NN"] == 5
 
 
 def test_naive_loop_gives_the_engine_bits() -> None:
@@ -36,6 +37,14 @@ def test_naive_loop_gives_the_engine_bits() -> None:
     assert np.array_equal(exact.T, np.asarray(b.state[0]))
     assert not np.array_equal(ported, exact)
     assert np.max(np.abs(ported - exact)) < 1e-9
+
+
+def test_naive_loop_gives_the_engine_bits_for_the_literal_law() -> None:
+    r = resolve(ppcrl.load_scenario("paper", ["sim.duration=0.2"]), "literal")
+    b = build_batch([r])
+    exact = run_naive(b, r.steps, exact=True)
+    run_batch(b)
+    assert np.array_equal(exact.T, np.asarray(b.state[0]))
 
 
 def test_engine_agrees_with_solve_ivp() -> None:

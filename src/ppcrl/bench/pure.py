@@ -34,21 +34,27 @@ AS_MATH: dict[Any, Any] = {
     libm.asin: math.asin,
 }
 
-_done: dict[tuple[int, bool], types.FunctionType] = {}
+_done: dict[tuple, types.FunctionType] = {}
 
 
-def pure(fn: Any, exact: bool = False) -> Any:
-    """The interpreted version of a compiled core function (itself if not compiled)."""
+def pure(fn: Any, exact: bool = False, constants: dict[str, Any] | None = None) -> Any:
+    """The interpreted version of a compiled core function (itself if not compiled).
+
+    constants: module constants to set in every function reached that has them (the
+    compile-time constants of `ppcrl.core.step`, e.g. {"NN": 5}), as a compiled variant sets
+    them."""
     if not exact and fn in AS_MATH:
         return AS_MATH[fn]
     py = getattr(fn, "py_func", fn)
-    key = (id(py), exact)
+    fixed = constants or {}
+    key = (id(py), exact, tuple(sorted(fixed.items())))
     if key in _done:
         return _done[key]
     glb = dict(py.__globals__)
+    glb.update({k: v for k, v in fixed.items() if k in glb})
     out = types.FunctionType(py.__code__, glb, py.__name__, py.__defaults__, py.__closure__)
     _done[key] = out
     for name, val in list(glb.items()):
         if isinstance(val, Dispatcher):
-            glb[name] = pure(val, exact)
+            glb[name] = pure(val, exact, constants)
     return out

@@ -1,21 +1,19 @@
 """Accuracy reference: SciPy solve_ivp integrating the same command-held closed loop.
 
-Each control step the commands come from the same (interpreted) control law as the naive
-loop; the plant and leader ODEs, eqs. (1)–(3) through `follower_rhs` and `leader_rhs`,
-are then integrated over [t_k, t_k + dt] with the commands held by an adaptive DOP853
-at tight tolerances instead of one RK4 step. The learning laws use the same exact
-zero-order-hold solution as the engine.
+Each control step the commands come from the same interpreted step as the naive loop
+(`ppcrl.bench.naive.commands`, learning included); the plant and leader ODEs, eqs.
+(1)–(3) through `follower_rhs` and `leader_rhs`, are then integrated over [t_k, t_k + dt]
+with the commands held by an adaptive DOP853 at tight tolerances instead of one RK4 step.
 """
-
-import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ppcrl.bench.naive import PY, check_supported, commands, leader_targets
+from ppcrl.bench.naive import commands, leader_targets, setup
 from ppcrl.bench.pure import pure
 from ppcrl.core import layout as L
 from ppcrl.core.plant import follower_rhs, leader_rhs
+from ppcrl.core.record import NSTATE
 from ppcrl.engine.batch import Batch
 
 follower_rhs_py = pure(follower_rhs)
@@ -26,16 +24,11 @@ def run_reference(
     batch: Batch, steps: int, rtol: float = 1e-12, atol: float = 1e-12
 ) -> tuple[np.ndarray, int]:
     """Final (M, 6) follower states after `steps` steps and the number of RHS evaluations."""
-    check_supported(batch)
-    P, IP, RP, RIP, SEG, centres, widths = batch.params
-    S0, CA0, CC0, PH0 = batch.state[0], batch.state[1], batch.state[2], batch.state[3]
-    m = S0.shape[1]
+    f, recs, steady = setup(batch)
+    P, _, RP, RIP, SEG, _, _ = batch.params
+    m = len(recs)
     dt = batch.dt
-    y = np.concatenate([np.array(batch.state[9][:, 0]), np.array(S0.T).ravel()])
-    actors = [np.array(CA0[:, :, i]) for i in range(m)]
-    critics = [np.array(CC0[:, :, i]) for i in range(m)]
-    psi_hat = [float(PH0[i]) for i in range(m)]
-    prev = [tuple(S0[3:6, i]) for i in range(m)]
+    y = np.concatenate([np.array(batch.state[9][:, 0]), *(rec[:NSTATE] for rec in recs)])
     eta = [(P[L.ETA, i], P[L.ETA + 1, i], P[L.ETA + 2, i]) for i in range(m)]
     kv, kth = RP[L.LEAD_KV, 0], RP[L.LEAD_KTH, 0]
     nfev = 0
@@ -43,28 +36,9 @@ def run_reference(
         t = k * dt
         lead = y[:6]
         cmds = []
-        for i in range(m):
-            x = y[6 + 6 * i : 12 + 6 * i]
-            cmd, phi, s, drive = commands(
-                P,
-                i,
-                int(IP[L.KIND, i]),
-                x,
-                lead,
-                t,
-                psi_hat[i],
-                actors[i],
-                centres,
-                widths,
-                prev[i],
-                k,
-                dt,
-            )
-            prev[i] = cmd
-            cmds.append(cmd)
-            PY.learn(phi, s, actors[i], critics[i], P[L.K_A, i], P[L.K_C, i], dt)
-            b = P[L.GAIN_B, i]
-            psi_hat[i] = PY.adaptive(psi_hat[i], drive, b, dt, math.exp(-b * dt))
+        for i, rec in enumerate(recs):
+            rec[:NSTATE] = y[6 + 6 * i : 12 + 6 * i]
+            cmds.append(commands(rec, lead, t, k, steady, dt, f).copy())
         vt, rate, tht = leader_targets(SEG, RIP, 0, t)
 
         def rhs(_t, z, cmds=cmds, vt=vt, rate=rate, tht=tht):

@@ -24,8 +24,23 @@ from ppcrl.core.libm import exp
 def learn_step(
     phi: np.ndarray, s: float, ca: np.ndarray, cc: np.ndarray, k_a: float, k_c: float, dt: float
 ) -> None:
-    """Advance actor ca and critic cc (both (L, m), updated in place) by dt for held φ (L,)."""
-    learn_step_at(phi, s, ca[:, :, None], cc[:, :, None], 0, k_a, k_c, dt)
+    """Advance actor ca and critic cc (both (L, m), updated in place) by dt for held φ (L,).
+
+    The engine's step does the same for m = 3 on its record (`ppcrl.core.step.learn`).
+    """
+    if s <= 0.0:
+        return
+    ea, ec, inv = learn_factors(s, k_a, k_c, dt)
+    for k in range(ca.shape[1]):
+        a_comp = 0.0
+        c_comp = 0.0
+        for j in range(phi.shape[0]):
+            a_comp += phi[j] * ca[j, k]
+            c_comp += phi[j] * cc[j, k]
+        da, dc = _learn_delta(a_comp, c_comp, inv, ea, ec)
+        for j in range(phi.shape[0]):
+            ca[j, k] += phi[j] * da
+            cc[j, k] += phi[j] * dc
 
 
 @jit_internal
@@ -43,66 +58,6 @@ def _learn_delta(a_comp, c_comp, inv, ea, ec):
     c_new = c_comp * ec
     a_new = (a_comp - c_comp) * ea + c_new
     return (a_new - a_comp) * inv, (c_new - c_comp) * inv
-
-
-@jit_internal
-def learn_step_at(
-    phi: np.ndarray,
-    s: float,
-    ca: np.ndarray,
-    cc: np.ndarray,
-    col: int,
-    k_a: float,
-    k_c: float,
-    dt: float,
-) -> None:
-    """`learn_step` on the weights ca[:, :, col], cc[:, :, col] of (L, m, N) arrays.
-
-    Indexing the batch arrays in place (no per-agent view) keeps reference counting out of
-    the kernel's inner loop.
-    """
-    if s <= 0.0:
-        return
-    ea, ec, inv = learn_factors(s, k_a, k_c, dt)
-    if ca.shape[1] == 3:
-        # m = 3 (every controller kind): the same sums in the same order, the three columns
-        # interleaved so that their dependency chains overlap
-        a0 = 0.0
-        a1 = 0.0
-        a2 = 0.0
-        c0 = 0.0
-        c1 = 0.0
-        c2 = 0.0
-        for j in range(phi.shape[0]):
-            f = phi[j]
-            a0 += f * ca[j, 0, col]
-            a1 += f * ca[j, 1, col]
-            a2 += f * ca[j, 2, col]
-            c0 += f * cc[j, 0, col]
-            c1 += f * cc[j, 1, col]
-            c2 += f * cc[j, 2, col]
-        da0, dc0 = _learn_delta(a0, c0, inv, ea, ec)
-        da1, dc1 = _learn_delta(a1, c1, inv, ea, ec)
-        da2, dc2 = _learn_delta(a2, c2, inv, ea, ec)
-        for j in range(phi.shape[0]):
-            f = phi[j]
-            ca[j, 0, col] += f * da0
-            ca[j, 1, col] += f * da1
-            ca[j, 2, col] += f * da2
-            cc[j, 0, col] += f * dc0
-            cc[j, 1, col] += f * dc1
-            cc[j, 2, col] += f * dc2
-        return
-    for k in range(ca.shape[1]):
-        a_comp = 0.0
-        c_comp = 0.0
-        for j in range(phi.shape[0]):
-            a_comp += phi[j] * ca[j, k, col]
-            c_comp += phi[j] * cc[j, k, col]
-        da, dc = _learn_delta(a_comp, c_comp, inv, ea, ec)
-        for j in range(phi.shape[0]):
-            ca[j, k, col] += phi[j] * da
-            cc[j, k, col] += phi[j] * dc
 
 
 @jit_inline

@@ -1,4 +1,6 @@
-"""The formation control law: PPC error transformation → actor–critic → commands.
+"""The parts of the formation control law that `ppcrl.core.step` composes
+(`_position_law`, `_literal_law`): leader velocity, the correction U_p per axis, the
+velocity command and the actuator limits.
 
 Paper law (22), printed:  U = −G_vᵀ (c e + e Ψ̂ ‖φ‖²/(2a²)) − ½ G_vᵀ χ̂_aᵀ φ,
 with G_v = diag(ν) G and G = [0₃ₓ₃; diag(η)]. G has zero position rows, so the printed
@@ -10,17 +12,15 @@ correction U_p (m/s) added to the leader's velocity:
 
 The last term is the funnel feed-forward −Γ/ν. NO_RL drops the actor term; NO_PPC uses the
 raw error (e = ω, ν = 1, no feed-forward); LITERAL is (22) as printed on the 6-vector
-ξ = [ω; Δφ] with a leader feed-forward U = φ_r + U_22. See docs/design.md.
+ξ = [ω; Δφ] with a leader feed-forward U = φ_r + U_22 (`ppcrl.core.kinds`). See
+docs/design.md.
 """
 
 import math
 
-from ppcrl.core import layout as L
 from ppcrl.core.frame import wrap
-from ppcrl.core.funnel import transform
-from ppcrl.core.jit import jit, jit_internal
+from ppcrl.core.jit import jit_internal
 from ppcrl.core.libm import atan2, sincos
-from ppcrl.core.rbf import basis, basis3
 
 
 @jit_internal
@@ -84,178 +84,6 @@ def velocity_command(
     return v_cmd, psi_cmd, th_d
 
 
-@jit
-def control_literal(w, zeta, leader, v, psi, th, psi_hat, ca, centres, widths, p, i, e, phi, out):
-    """Kind LITERAL: law (22) as printed on ξ = [ω; Δφ] with the leader feed-forward."""
-    c = p[L.GAIN_C, i]
-    a2 = 2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i]
-    rel0 = v - leader[3]
-    rel1 = wrap(psi - leader[4])
-    rel2 = th - leader[5]
-    for k in range(3):
-        e[k], _, _ = transform(w[k], zeta[k])
-    e[3], nu30, _ = transform(rel0, zeta[0])
-    e[4], nu31, _ = transform(rel1, zeta[1])
-    e[5], nu32, _ = transform(rel2, zeta[2])
-    s = basis(e[:6], centres, widths, phi)
-    ee = 0.0
-    for k in range(6):
-        ee += e[k] * e[k]
-    gain = psi_hat * s / a2
-    # out = χ̂_aᵀφ on the attitude rows
-    for k in range(3):
-        acc = 0.0
-        for j in range(phi.shape[0]):
-            acc += ca[j, k] * phi[j]
-        out[k] = acc
-    u0 = -p[L.ETA_NOM, i] * nu30 * (c * e[3] + e[3] * gain + 0.5 * out[0])
-    u1 = -p[L.ETA_NOM + 1, i] * nu31 * (c * e[4] + e[4] * gain + 0.5 * out[1])
-    u2 = -p[L.ETA_NOM + 2, i] * nu32 * (c * e[5] + e[5] * gain + 0.5 * out[2])
-    v_cmd = min(max(leader[3] + u0, p[L.V_MIN, i]), p[L.V_MAX, i])
-    pmax = p[L.PITCH_MAX, i]
-    th_cmd = min(max(leader[5] + u2, -pmax), pmax)
-    return v_cmd, leader[4] + u1, th_cmd, s, ee * s / a2
-
-
-@jit
-def control(
-    kind, w, zeta, zeta_dot, leader, v, psi, th, psi_hat, ca, centres, widths, p, i, e, phi, out
-):
-    """Commands for one follower.
-
-    w, zeta, zeta_dot: (3,) measured position error ω (m), funnel ζ and ζ̇.
-    leader: (6,) leader state used by the controller (x, y, z, v, ψ, θ).
-    ca: (L, 3) actor weights; centres (L, 3|6), widths (L,); p, i: parameter rows, column.
-    e (6,), phi (L,), out (3,): scratch filled with the transformed error, basis, actor output.
-    Returns (v*, ψ*, θ*, s = ‖φ‖², Ψ̂ drive eᵀe s/(2a²), e-dimension used).
-    """
-    if kind == L.LITERAL:
-        return control_literal(
-            w, zeta, leader, v, psi, th, psi_hat, ca, centres, widths, p, i, e, phi, out
-        )
-    lv = leader[3]
-    lvx, lvy, lvz = leader_velocity(lv, leader[4], leader[5])
-    sh, ch = sincos(leader[4])
-    v_cmd, psi_cmd, th_cmd, s, drive, e[0], e[1], e[2], out[0], out[1], out[2] = control_position(
-        kind,
-        w[0],
-        w[1],
-        w[2],
-        zeta[0],
-        zeta[1],
-        zeta[2],
-        zeta_dot[0],
-        zeta_dot[1],
-        zeta_dot[2],
-        lvx,
-        lvy,
-        lvz,
-        ch,
-        sh,
-        lv,
-        v,
-        psi,
-        psi_hat,
-        ca[:, :, None],
-        0,
-        centres,
-        widths,
-        p,
-        i,
-        phi,
-    )
-    return v_cmd, psi_cmd, th_cmd, s, drive
-
-
-@jit_internal
-def control_position(
-    kind,
-    w0,
-    w1,
-    w2,
-    z0,
-    z1,
-    z2,
-    zd0,
-    zd1,
-    zd2,
-    lvx,
-    lvy,
-    lvz,
-    ch,
-    sh,
-    lv,
-    v,
-    psi,
-    psi_hat,
-    ca,
-    col,
-    centres,
-    widths,
-    p,
-    i,
-    phi,
-):
-    """The position-error law of kinds PPC_RL, NO_RL and NO_PPC with scalar inputs.
-
-    (w, z, zd): ω, ζ, ζ̇ per axis; (lvx, lvy, lvz) the leader velocity, ch, sh = cos, sin of
-    its course, lv its speed; ca (L, 3, N) actor weights, used at column col; phi (L,) is
-    filled with the basis.
-    Returns (v*, ψ*, θ*, s, Ψ̂ drive, e_x, e_y, e_z, (χ̂_aᵀφ)_x, _y, _z).
-    """
-    c = p[L.GAIN_C, i]
-    inv_a2 = 1.0 / (2.0 * p[L.GAIN_A, i] * p[L.GAIN_A, i])  # 1/(2a²), as the tile kernel
-    nu0 = 1.0
-    nu1 = 1.0
-    nu2 = 1.0
-    if kind == L.NO_PPC:
-        e0 = w0
-        e1 = w1
-        e2 = w2
-    else:
-        e0, nu0, _ = transform(w0, z0)
-        e1, nu1, _ = transform(w1, z1)
-        e2, nu2, _ = transform(w2, z2)
-    s = basis3(e0, e1, e2, centres, widths, phi)
-    ee = e0 * e0 + e1 * e1 + e2 * e2
-    sa = s * inv_a2  # ‖φ‖²/(2a²)
-    gain = c + psi_hat * sa
-    o0 = 0.0
-    o1 = 0.0
-    o2 = 0.0
-    if kind != L.NO_RL:
-        for j in range(phi.shape[0]):
-            o0 += ca[j, 0, col] * phi[j]
-            o1 += ca[j, 1, col] * phi[j]
-            o2 += ca[j, 2, col] * phi[j]
-    ppc = kind != L.NO_PPC
-    ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
-    uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
-    uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
-    v_cmd, psi_cmd, th_cmd = velocity_command(
-        ux,
-        uy,
-        uz,
-        lvx,
-        lvy,
-        lvz,
-        ch,
-        sh,
-        lv,
-        v,
-        psi,
-        p[L.ALONG_MIN, i],
-        p[L.ALONG_MAX, i],
-        p[L.CROSS, i],
-        p[L.VERT, i],
-        p[L.V_MIN, i],
-        p[L.V_MAX, i],
-        p[L.PITCH_MAX, i],
-        p[L.K_V, i] / p[L.ETA_NOM, i],
-    )
-    return v_cmd, psi_cmd, th_cmd, s, ee * sa, e0, e1, e2, o0, o1, o2
-
-
 @jit_internal
 def velocity_error_sq(v_cmd, psi_cmd, th_cmd, lvx, lvy, lvz):
     """UᵀU (m²/s²), U = commanded velocity (v*, ψ*, θ*) minus the leader velocity used."""
@@ -275,28 +103,6 @@ def correction(e, nu, gain, o, w, zd, z, ppc):
 
 
 @jit_internal
-def actuator_limits(v_cmd, psi_cmd, th_cmd, prev_v, prev_psi, prev_th, rate_limited, p, i, dt):
-    """Actuator saturation, then (when rate_limited, i.e. after the first step) rate limits
-    relative to the previous command (prev_*)."""
-    return limits_scalar(
-        v_cmd,
-        psi_cmd,
-        th_cmd,
-        prev_v,
-        prev_psi,
-        prev_th,
-        rate_limited,
-        p[L.CMD_V_MIN, i],
-        p[L.CMD_V_MAX, i],
-        p[L.CMD_PITCH_MAX, i],
-        p[L.RATE_V, i],
-        p[L.RATE_PSI, i],
-        p[L.RATE_TH, i],
-        dt,
-    )
-
-
-@jit_internal
 def limits_scalar(
     v_cmd,
     psi_cmd,
@@ -313,7 +119,9 @@ def limits_scalar(
     rate_th,
     dt,
 ):
-    """`actuator_limits` with the limits as scalars (rows CMD_V_MIN … RATE_TH of P)."""
+    """Actuator saturation, then (when rate_limited, i.e. after the first step) rate limits
+    relative to the previous command (prev_*); limits as scalars (rows CMD_V_MIN … RATE_TH
+    of P)."""
     v_cmd = min(max(v_cmd, v_lo), v_hi)
     th_cmd = min(max(th_cmd, -pitch_max), pitch_max)
     if rate_limited:

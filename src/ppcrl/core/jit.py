@@ -77,7 +77,7 @@ jit = compiled(
 #: inner loop. Inlined scalar callees are what lets LLVM vectorize the tile kernel's lane
 #: loops; without reference counting, array arguments cost no atomic operations (on
 #: counters shared by all threads). Callable from Python (the equations users call).
-jit_inline = compiled(
+_INLINE = dict(
     cache=True,
     fastmath=False,
     nogil=True,
@@ -86,21 +86,12 @@ jit_inline = compiled(
     forceinline=True,
     pipeline_class=NoRefcountCompiler,
 )
+jit_inline = compiled(**_INLINE)
 
 #: `jit_inline` for internal helpers that only compiled code calls: no CPython or C
 #: wrapper is generated, which takes about a fifth off a cold compile (≈ 25 functions).
 #: From Python, call their `.py_func`.
-jit_internal = compiled(
-    cache=True,
-    fastmath=False,
-    nogil=True,
-    error_model="numpy",
-    _nrt=False,
-    forceinline=True,
-    no_cpython_wrapper=True,
-    no_cfunc_wrapper=True,
-    pipeline_class=NoRefcountCompiler,
-)
+jit_internal = compiled(**_INLINE, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 
 def _install_core_cache_stamp() -> None:

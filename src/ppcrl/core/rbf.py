@@ -44,19 +44,6 @@ def node3(e0: float, e1: float, e2: float, c0: float, c1: float, c2: float, gain
     return exp(d2 * gain)
 
 
-@jit_internal
-def basis3(
-    e0: float, e1: float, e2: float, centres: np.ndarray, widths: np.ndarray, out: np.ndarray
-) -> float:
-    """`basis` for d = 3 with e given as scalars (the same sums in the same order)."""
-    s = 0.0
-    for j in range(centres.shape[0]):
-        p = node3(e0, e1, e2, centres[j, 0], centres[j, 1], centres[j, 2], node_gain(widths[j]))
-        out[j] = p
-        s += p * p
-    return s
-
-
 def diagonal_centres(nodes: int, spacing: float, dim: int = 3) -> np.ndarray:
     """Centres c_j = (j − (L+1)/2)·spacing·[1, …, 1], j = 1..L (L = 7 gives (j − 4)·1)."""
     offs = (np.arange(1, nodes + 1) - (nodes + 1) / 2.0) * spacing

@@ -25,33 +25,18 @@ import math
 from typing import Any
 
 from ppcrl.core import layout as L
+from ppcrl.core.agent import load, store
 from ppcrl.core.controller import leader_velocity
 from ppcrl.core.libm import exp, sin, sincos
 from ppcrl.core.plant import leader_rk4
-from ppcrl.core.rbf import node_gain
 from ppcrl.core.record import (
-    A2,
-    ACC,
-    COPIED,
     D0,
-    DECAY,
     FIN,
-    IA2,
-    KVE,
     LEAD,
     LVX,
-    MEAS,
-    N_ACTOR,
-    N_CENTRE,
-    N_CRITIC,
-    N_GAIN,
     NB,
     NODES,
-    PH,
-    PPC,
-    RL,
     TRUE_LEAD,
-    VC,
     X,
     Y,
     Z,
@@ -105,23 +90,11 @@ def advance_tiles(
     them through these instead of linking their code in. scratch: the work arrays, sized
     for the largest group by `ppcrl.core.variants.scratch` (allocated in Python).
     """
-    (
-        whole,
-        rbuf_all,
-        pos_all,
-        ahead_all,
-        sep_all,
-        sepm_all,
-        seg_all,
-        agents_all,
-        lfirst,
-        lcount,
-        live,
-    ) = scratch
+    _, _, _, _, _, _, _, agents_all, lfirst, lcount, live = scratch
     P, _, _, RIP, _, _, _ = params
     _, _, _, _, _, _, _, ALIVE, _, _, _, _, _ = state
     ACC_, RACC = acc
-    nrow = NODES + NB * NN
+    cfg = (n, dt, steady_from, log_every, sep_every, sep_exact)
     for g in range(groups.shape[0] - 1):
         g0 = groups[g]
         g1 = groups[g + 1]
@@ -156,73 +129,31 @@ def advance_tiles(
                     k_end = kl
             if not live[:nr].any():
                 break
-            k = _segment(
-                k,
-                k_end,
-                n,
-                dt,
-                steady_from,
-                log_every,
-                sep_every,
-                sep_exact,
-                params,
-                state,
-                acc,
-                logs,
-                g0,
-                nr,
-                m,
-                nrow,
-                whole,
-                rbuf_all,
-                pos_all,
-                ahead_all,
-                sep_all,
-                sepm_all,
-                seg_all,
-                agents_all,
-                lfirst,
-                lcount,
-                live,
-                F,
-            )
+            k = _segment(k, k_end, cfg, params, state, acc, logs, g0, nr, m, scratch, F)
             if k > n:
                 break
 
 
-def _segment(
-    k0,
-    k1,
-    n,
-    dt,
-    steady_from,
-    log_every,
-    sep_every,
-    sep_exact,
-    params,
-    state,
-    acc,
-    logs,
-    g0,
-    nr,
-    m,
-    nrow,
-    whole,
-    rbuf_all,
-    pos_all,
-    ahead_all,
-    sep_all,
-    sepm_all,
-    seg_all,
-    agents,
-    lfirst,
-    lcount,
-    live,
-    F,
-):
-    """Steps k0 … k1−1 of the m agents `agents[:m]` of runs g0 … g0+nr−1 (their lanes
-    lfirst[r]…, lcount[r] each; live[r]: not diverged); stops after a step at which a run
-    turned non-finite. Returns the next step to do."""
+def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
+    """Steps k0 … k1−1 of the m agents scratch's `agents[:m]` of runs g0 … g0+nr−1 (their
+    lanes lfirst[r]…, lcount[r] each; live[r]: not diverged); stops after a step at which a
+    run turned non-finite. Returns the next step to do. cfg: (n, dt, steady_from,
+    log_every, sep_every, sep_exact) as `advance_tiles` takes them."""
+    n, dt, steady_from, log_every, sep_every, sep_exact = cfg
+    (
+        whole,
+        rbuf_all,
+        pos_all,
+        ahead_all,
+        sep_all,
+        sepm_all,
+        seg_all,
+        agents,
+        lfirst,
+        lcount,
+        live,
+    ) = scratch
+    nrow = NODES + NB * NN
     P, IP, RP, RIP, SEG, centres, widths = params
     S, CA, CC, PH_, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW = state
     ACC_, RACC = acc
@@ -520,77 +451,36 @@ def _lane(li, nrow):
 
 
 def _gather(buf, nrow, agents, m, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres, widths, dt):
-    """Copy agents[:m] into the tile buffer (state, parameters, accumulators), row by row
-    so that each source row is read in order. The lanes of the last tile beyond m hold
-    copies of that tile's first agent: computed with the rest, never read back."""
-    nodes = CA.shape[0]
-    nl = (m + T - 1) // T * T
-    for c in range(6):
-        for li in range(nl):
-            i = agents[li] if li < m else agents[(li // T) * T]
-            buf[_lane(li, nrow) + c * T] = S[c, i]
-    for c in range(3):
-        for li in range(nl):
-            i = agents[li] if li < m else agents[(li // T) * T]
-            buf[_lane(li, nrow) + (VC + c) * T] = CMD[c, i]
-    for c in range(len(COPIED)):
-        row, src = COPIED[c]
-        for li in range(nl):
-            i = agents[li] if li < m else agents[(li // T) * T]
-            buf[_lane(li, nrow) + row * T] = P[src, i]
-    for c in range(L.NACC):
-        for li in range(nl):
-            i = agents[li] if li < m else agents[(li // T) * T]
-            buf[_lane(li, nrow) + (ACC + c) * T] = ACC_[c, i]
-    for j in range(nodes):
-        gain = node_gain(widths[j])
-        for c in range(3):
-            for li in range(nl):
-                i = agents[li] if li < m else agents[(li // T) * T]
-                q = _lane(li, nrow) + (NODES + NB * j) * T
-                buf[q + (N_ACTOR + c) * T] = CA[j, c, i]
-                buf[q + (N_CRITIC + c) * T] = CC[j, c, i]
-                buf[q + (N_CENTRE + c) * T] = centres[j, c]
-                buf[q + N_GAIN * T] = gain
-    for li in range(nl):
+    """Load agents[:m] into the tile buffer, one record per lane (`ppcrl.core.agent.load`).
+    The lanes of the last tile beyond m hold copies of that tile's first agent: computed
+    with the rest, never read back."""
+    for li in range((m + T - 1) // T * T):
         i = agents[li] if li < m else agents[(li // T) * T]
-        p = _lane(li, nrow)
-        buf[p + PH * T] = PH_[i]
-        buf[p + KVE * T] = P[L.K_V, i] / P[L.ETA_NOM, i]
-        buf[p + IA2 * T] = 1.0 / (2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i])
-        buf[p + A2 * T] = 2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i]
-        buf[p + DECAY * T] = exp(-P[L.GAIN_B, i] * dt)
-        kind = IP[L.KIND, i]
-        buf[p + PPC * T] = 0.0 if kind == L.NO_PPC else 1.0
-        buf[p + RL * T] = 0.0 if kind == L.NO_RL else 1.0
-        r = IP[L.RUN, i]
-        for c in range(3):  # the wind without faults (constant; rows D0, used three times)
-            buf[p + (D0 + c) * T] = RP[L.WIND + c, r] + GUST[c, r]
-        for c in range(3):  # rows the fault pre-step writes, defined for the padding
-            buf[p + (MEAS + c) * T] = S[c, i]
-            buf[p + (TRUE_LEAD + c) * T] = 0.0
+        load(
+            buf,
+            _lane(li, nrow),
+            T,
+            i,
+            P,
+            IP,
+            RP,
+            S,
+            CA,
+            CC,
+            PH_,
+            CMD,
+            ACC_,
+            GUST,
+            centres,
+            widths,
+            dt,
+        )
 
 
 def _scatter(buf, nrow, agents, m, S, CA, CC, PH_, CMD, ACC_):
-    """Copy the tile buffer back into the batch arrays, row by row."""
-    nodes = CA.shape[0]
-    for c in range(6):
-        for li in range(m):
-            S[c, agents[li]] = buf[_lane(li, nrow) + c * T]
-    for c in range(3):
-        for li in range(m):
-            CMD[c, agents[li]] = buf[_lane(li, nrow) + (VC + c) * T]
+    """Store the tile buffer's m records back into the batch arrays."""
     for li in range(m):
-        PH_[agents[li]] = buf[_lane(li, nrow) + PH * T]
-    for c in range(L.NACC):
-        for li in range(m):
-            ACC_[c, agents[li]] = buf[_lane(li, nrow) + (ACC + c) * T]
-    for j in range(nodes):
-        for c in range(3):
-            for li in range(m):
-                q = _lane(li, nrow) + (NODES + NB * j) * T
-                CA[j, c, agents[li]] = buf[q + (N_ACTOR + c) * T]
-                CC[j, c, agents[li]] = buf[q + (N_CRITIC + c) * T]
+        store(buf, _lane(li, nrow), T, agents[li], S, CA, CC, PH_, CMD, ACC_)
 
 
 def _log(buf, b, nl, LOG, j, agents, o):
