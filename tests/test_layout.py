@@ -35,5 +35,11 @@ def test_the_record_holds_every_copied_parameter_once() -> None:
 
 def test_the_kinds_are_declared_once() -> None:
     assert typing.get_args(kinds.ControllerKind) == tuple(kinds.KINDS)
-    assert set(kinds.SWITCHES) == set(kinds.KINDS.values())
+    assert [kinds.KINDS[n] for n in ("ppc-rl", "no-rl", "no-ppc", "literal")] == [
+        kinds.PPC_RL,
+        kinds.NO_RL,
+        kinds.NO_PPC,
+        kinds.LITERAL,
+    ]
+    assert len(kinds.PPC_ON) == len(kinds.ACTOR_GAIN) == len(kinds.KINDS)
     assert typing.get_args(Controller.model_fields["kind"].annotation) == tuple(kinds.KINDS)

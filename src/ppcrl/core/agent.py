@@ -8,11 +8,13 @@ lane of a tile (`buf`, p = the lane, s = T), the interpreted baselines a one-age
 
 from ppcrl.core import layout as L
 from ppcrl.core.jit import jit_internal
+from ppcrl.core.kinds import ACTOR_GAIN, PPC_ON
 from ppcrl.core.libm import exp
 from ppcrl.core.rbf import node_gain
 from ppcrl.core.record import (
     A2,
     ACC,
+    AG,
     COPIED,
     D0,
     DECAY,
@@ -28,7 +30,6 @@ from ppcrl.core.record import (
     NSTATE,
     PH,
     PPC,
-    RL,
     TRUE_LEAD,
     VC,
 )
@@ -52,8 +53,8 @@ def load(buf, p, s, i, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres, widt
     buf[p + A2 * s] = 2.0 * P[L.GAIN_A, i] * P[L.GAIN_A, i]
     buf[p + DECAY * s] = exp(-P[L.GAIN_B, i] * dt)
     kind = IP[L.KIND, i]
-    buf[p + PPC * s] = 0.0 if kind == L.NO_PPC else 1.0
-    buf[p + RL * s] = 0.0 if kind == L.NO_RL else 1.0
+    buf[p + PPC * s] = PPC_ON[kind]
+    buf[p + AG * s] = ACTOR_GAIN[kind]
     r = IP[L.RUN, i]
     for c in range(3):
         # the wind without faults (constant; the fault pre-step overwrites D0 … D1)

@@ -1,29 +1,34 @@
 """The controller variants, declared once: the schema, the campaign spec, the CLI and the
 engine all read this table.
 
-Each variant is a law the step knows (`ppcrl.core.step`): the three position-error laws
-differ only in two per-agent switches (PPC on, RL on), the literal law (22) as printed is
-a controller of its own, compiled into its own engine variant.
+The position-error law (`ppcrl.core.step._position_law`) takes two numbers per variant:
+whether the funnel transformation is on and the gain on its actor term (1 for the full
+law, 0 to drop it). A new variant of that law is one row of `TABLE` and its name in
+`ControllerKind`. The literal law (22) as printed is a law of its own, compiled into its
+own engine variant (`ppcrl.core.variants`).
 """
 
 from typing import Literal
 
-#: engine code of each variant (per agent, row KIND of IP)
-PPC_RL, NO_RL, NO_PPC, LITERAL = 0, 1, 2, 3
+#: (name, funnel transformation on (1.0/0.0), actor-term gain), in engine-code order
+TABLE = (
+    ("ppc-rl", 1.0, 1.0),
+    ("no-rl", 1.0, 0.0),
+    ("no-ppc", 0.0, 1.0),
+    ("literal", 1.0, 1.0),  # its own law: the two numbers are not used
+)
 
-#: name → engine code, in the order help texts list them
-KINDS = {"ppc-rl": PPC_RL, "no-rl": NO_RL, "no-ppc": NO_PPC, "literal": LITERAL}
+#: name → engine code (per agent, row KIND of IP), in the order help texts list them
+KINDS = {name: code for code, (name, _, _) in enumerate(TABLE)}
+PPC_RL, NO_RL, NO_PPC, LITERAL = (KINDS[n] for n in ("ppc-rl", "no-rl", "no-ppc", "literal"))
 
-#: the type of a variant's name in the scenario and campaign schemas (the names of KINDS)
+#: per engine code: funnel transformation on, actor-term gain (tuples: constants in Numba)
+PPC_ON = tuple(ppc for _, ppc, _ in TABLE)
+ACTOR_GAIN = tuple(gain for _, _, gain in TABLE)
+
+#: the type of a variant's name in the scenario and campaign schemas (TABLE's names; a
+#: test checks that they agree)
 ControllerKind = Literal["ppc-rl", "no-rl", "no-ppc", "literal"]
 
 #: one line naming every variant (CLI help)
 KIND_HELP = " | ".join(KINDS)
-
-#: per variant: (PPC on, RL on) for the position-error law; None for a law of its own
-SWITCHES: dict[int, tuple[bool, bool] | None] = {
-    PPC_RL: (True, True),
-    NO_RL: (True, False),
-    NO_PPC: (False, True),
-    LITERAL: None,
-}

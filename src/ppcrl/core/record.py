@@ -55,8 +55,8 @@ CPMAX = _r("cmd_pitch_max")
 RV = _r("rate_speed")
 RPSI = _r("rate_course")
 RTH = _r("rate_pitch")
-PPC = _r("ppc")  # 1.0 when the funnel transformation is on (kind ≠ no-ppc), else 0.0
-RL = _r("rl")  # 1.0 when the actor term is on (kind ≠ no-rl), else 0.0
+PPC = _r("ppc")  # 1.0 when the funnel transformation is on, else 0.0 (`kinds.PPC_ON`)
+AG = _r("actor_gain")  # gain on the actor term (`kinds.ACTOR_GAIN`: 1 full, 0 none)
 DECAY = _r("decay")  # e^(−b dt)
 # ---- inputs of the step: the leader packet the controller uses and what it measured ----
 LEAD = _r("leader", 6, ("lx", "ly", "lz", "lv", "lpsi", "ltheta"))

@@ -44,6 +44,7 @@ from ppcrl.core.rbf import node3
 from ppcrl.core.record import (
     A2,
     ACC,
+    AG,
     AMAX,
     AMIN,
     CH,
@@ -84,7 +85,6 @@ from ppcrl.core.record import (
     PPC,
     PSI,
     RHO,
-    RL,
     RPSI,
     RTH,
     RV,
@@ -320,10 +320,11 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
     ee = e0 * e0 + e1 * e1 + e2 * e2
     sa = ss * buf[p + IA2 * s]
     gain = buf[p + GC * s] + buf[p + PH * s] * sa
-    rl = buf[p + RL * s] != 0.0
-    o0 = o0 if rl else 0.0
-    o1 = o1 if rl else 0.0
-    o2 = o2 if rl else 0.0
+    # the actor term times its gain (exactly χ̂_aᵀφ at 1, exactly 0 at 0)
+    g = buf[p + AG * s]
+    o0 = o0 if g == 1.0 else (0.0 if g == 0.0 else o0 * g)
+    o1 = o1 if g == 1.0 else (0.0 if g == 0.0 else o1 * g)
+    o2 = o2 if g == 1.0 else (0.0 if g == 0.0 else o2 * g)
     ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
     uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
     uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
