@@ -1,5 +1,7 @@
 """The paper scenario and a harder manoeuvre hold their funnel and converge; determinism."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -97,15 +99,18 @@ def test_a_follower_lost_at_t0_never_counts_in_the_separation(count: int) -> Non
     # put follower 1 on top of follower 0, then lose it at t = 0
     from ppcrl.engine.setup import resolve as _resolve
 
-    r = _resolve(sc)
-    r.init[1, :3] = r.init[0, :3] + [0.01, 0.0, 0.0]
+    def stacked(r):  # type: ignore[no-untyped-def]
+        init = r.init.copy()  # a resolved run is read-only: change a copy
+        init[1, :3] = init[0, :3] + [0.01, 0.0, 0.0]
+        return replace(r, init=init)
+
+    r = stacked(_resolve(sc))
     clean = ppcrl.simulate_runs([r])[0].metrics["min_separation_m"]
     assert clean < 0.1
     sc_lost = ppcrl.load_scenario(
         "vee-manoeuvre", {**over, "faults.loss": [{"uav": 1, "time_s": 0.0}]}
     )
-    r2 = _resolve(sc_lost)
-    r2.init[1, :3] = r2.init[0, :3] + [0.01, 0.0, 0.0]
+    r2 = stacked(_resolve(sc_lost))
     m = ppcrl.simulate_runs([r2])[0].metrics
     assert m["lost_uavs"] == [1]
     assert m["min_separation_m"] > 5.0

@@ -112,3 +112,19 @@ def test_patterns() -> None:
         offs = resolve(sc2).offsets
         d = ((offs[:, None] - offs[None]) ** 2).sum(-1) ** 0.5
         assert d[~(d == 0)].min() == pytest.approx(15.0)
+
+
+def test_a_scenario_is_resolved_once() -> None:
+    import pydantic
+
+    from ppcrl.engine.setup import resolve
+
+    sc = load_scenario("vee-manoeuvre")  # resolved here, to check the funnel
+    r = resolve(sc)
+    assert resolve(sc) is r and sc._resolved[sc.controller.kind] is r
+    other = resolve(sc, "no-rl")
+    assert other.kind == "no-rl" and other.init is r.init  # the same draws, not redrawn
+    assert not r.init.flags.writeable  # shared, so read-only
+    with pytest.raises(pydantic.ValidationError, match="frozen"):
+        sc.sim.seed = 3  # type: ignore[misc]
+    assert load_scenario("vee-manoeuvre") == sc  # what was derived is not compared

@@ -228,7 +228,7 @@ def measure(quick: bool, console: Console) -> dict[str, Any]:
         res["solve_ivp_rhs_evals_per_step"] = nfev / r.steps
         res["solve_ivp_method"] = "DOP853 rtol=1e-12 atol=1e-12, restarted every step"
         run_batch(b, log_every=0)
-        S = np.asarray(b.state[0])
+        S = np.asarray(b.state.S)
         res["accuracy_vs_solve_ivp_m"] = float(np.abs(S[:3].T - ref[:, :3]).max())
         res["accuracy_horizon_s"] = horizon
     lap("solve_ivp")

@@ -5,7 +5,6 @@ scripts looks), calling the interpreted step (`ppcrl.core.step`, through
 Only what the benchmark scenario needs is supported: no sensor, link or wind faults.
 """
 
-import math
 import types
 
 import numpy as np
@@ -39,7 +38,7 @@ def interpreted(
 
 
 def check_supported(batch: Batch) -> None:
-    P, IP, RP = batch.params[0], batch.params[1], batch.params[2]
+    P, IP, RP = batch.params.P, batch.params.IP, batch.params.RP
     if (
         IP[L.MEAS_ON].any()
         or IP[L.LEAD_DELAY].any()
@@ -56,7 +55,8 @@ def check_supported(batch: Batch) -> None:
 def records(batch: Batch, f: types.SimpleNamespace) -> list[np.ndarray]:
     """One record per follower of the (single-run) batch, loaded as the engine loads it."""
     P, IP, RP, _, _, centres, widths = batch.params
-    S0, CA0, CC0, PH0 = (np.array(a) for a in batch.state[:4])
+    st = batch.state
+    S0, CA0, CC0, PH0 = (np.array(a) for a in (st.S, st.CA, st.CC, st.PH))
     m = S0.shape[1]
     acc = np.zeros((L.NACC, m))
     gust = np.zeros((3, 1))
@@ -121,10 +121,9 @@ def leader_targets(SEG, RIP, r, t):
 def setup(batch: Batch, exact: bool = False) -> tuple[types.SimpleNamespace, list, int]:
     """(interpreted functions, records, first steady step) for a supported batch."""
     check_supported(batch)
-    literal = bool((batch.params[1][L.KIND] == L.LITERAL).any())
-    f = interpreted(exact, batch.params[5].shape[0], literal)
-    steady = math.ceil((1.0 - batch.runs[0].scenario.sim.steady_fraction) * batch.steps)
-    return f, records(batch, f), steady
+    literal = bool((batch.params.IP[L.KIND] == L.LITERAL).any())
+    f = interpreted(exact, batch.params.centres.shape[0], literal)
+    return f, records(batch, f), batch.steady_from
 
 
 def run_naive(batch: Batch, steps: int, exact: bool = False) -> np.ndarray:
@@ -136,7 +135,7 @@ def run_naive(batch: Batch, steps: int, exact: bool = False) -> np.ndarray:
     f, recs, steady = setup(batch, exact)
     _, _, RP, RIP, SEG, _, _ = batch.params
     dt = batch.dt
-    lead = np.array(batch.state[9][:, 0])
+    lead = np.array(batch.state.LS[:, 0])
     trajectory = []  # what a script would keep for its plots
     for k in range(steps):
         t = k * dt

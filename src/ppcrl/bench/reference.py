@@ -28,7 +28,7 @@ def run_reference(
     P, _, RP, RIP, SEG, _, _ = batch.params
     m = len(recs)
     dt = batch.dt
-    y = np.concatenate([np.array(batch.state[9][:, 0]), *(rec[:NSTATE] for rec in recs)])
+    y = np.concatenate([np.array(batch.state.LS[:, 0]), *(rec[:NSTATE] for rec in recs)])
     eta = [(P[L.ETA, i], P[L.ETA + 1, i], P[L.ETA + 2, i]) for i in range(m)]
     kv, kth = RP[L.LEAD_KV, 0], RP[L.LEAD_KTH, 0]
     nfev = 0

@@ -8,6 +8,7 @@ every other number, follower count included. Agents of run r occupy columns
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,16 +18,56 @@ from ppcrl.engine.setup import Resolved
 from ppcrl.errors import ScenarioError
 
 
+class Params(NamedTuple):
+    """What a batch's runs are given (rows: `ppcrl.core.layout`)."""
+
+    P: np.ndarray  # (NP, N) per-agent parameters
+    IP: np.ndarray  # (NI, N) per-agent integers
+    RP: np.ndarray  # (NRP, R) per-run parameters
+    RIP: np.ndarray  # (NRI, R) per-run integers
+    SEG: np.ndarray  # (S, 4, R) leader segments
+    centres: np.ndarray  # (L, 3), or (L, 6) = [c, c] with the literal law
+    widths: np.ndarray  # (L,)
+
+
+class State(NamedTuple):
+    """What the engine advances."""
+
+    S: np.ndarray  # (6, N) follower state x, y, z, v, ψ, θ
+    CA: np.ndarray  # (L, 3, N) actor weights
+    CC: np.ndarray  # (L, 3, N) critic weights
+    PH: np.ndarray  # (N,) Ψ̂
+    CMD: np.ndarray  # (3, N) last command (v*, ψ*, θ*)
+    DRIFT: np.ndarray  # (3, N) position-drift state (m)
+    PKT: np.ndarray  # (7, N) last leader packet received and its time
+    ALIVE: np.ndarray  # (N,) 1 flying, 0 lost, −1 non-finite
+    MH: np.ndarray  # (Dm, 3, N) measurement history (sensor delay)
+    LS: np.ndarray  # (6, R) leader state
+    GUST: np.ndarray  # (3, R) turbulence state (m/s)
+    LH: np.ndarray  # (Dl, 6, R) leader history (link delay)
+    RW: np.ndarray  # (9, R) the run's wind at t, t + dt/2, t + dt (scratch)
+
+
+class Acc(NamedTuple):
+    """Streaming accumulators (rows: `ppcrl.core.layout`)."""
+
+    ACC: np.ndarray  # (NACC, N)
+    RACC: np.ndarray  # (NRACC, R)
+
+
 @dataclass
 class Batch:
-    """Parameters and initial state of a batch (arrays are owned by the batch)."""
+    """Parameters and initial state of a batch (arrays are owned by the batch); the engine
+    numbers its runs share (`structure_key`)."""
 
     runs: list[Resolved]
     dt: float
     steps: int
-    params: tuple  # (P, IP, RP, RIP, SEG, centres, widths)
-    state: tuple  # (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW)
-    acc: tuple  # (ACC, RACC)
+    steady_from: int
+    separation_every: int
+    params: Params
+    state: State
+    acc: Acc
 
     @property
     def n_agents(self) -> int:
@@ -39,12 +80,11 @@ class Batch:
 
 def structure_key(r: Resolved) -> tuple:
     """Runs with equal keys can share a batch (one kernel call advances them together)."""
-    sim = r.scenario.sim
     return (
-        sim.dt,
+        r.dt,
         r.steps,
-        sim.steady_fraction,
-        sim.separation_every,
+        r.steady_from,
+        r.separation_every,
         r.centres.tobytes(),
         r.widths.tobytes(),
         r.kind == "literal",
@@ -132,7 +172,7 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
             "layout or literal/other controller kind",
         )
     first = runs[0]
-    dt, steps = first.scenario.sim.dt, first.steps
+    dt, steps = first.dt, first.steps
     # the batch arrays are allocated whole, in the padded buffers the kernels want
     # (`ppcrl.engine.padding`), and filled run by run (no per-run copies to concatenate:
     # the build's peak memory stays close to the arrays it returns)
@@ -182,11 +222,20 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     RACC = padded_full((L.NRACC, len(runs)), 0.0)
     RACC[L.R_SEP_MIN] = math.inf
     RACC[L.R_DIV_STEP] = -1.0
-    centres = np.ascontiguousarray(first.centres)
+    centres = np.array(first.centres, order="C")  # copies: owned by the batch
     if any(r.kind == "literal" for r in runs):
         centres6 = np.ascontiguousarray(np.hstack([centres, centres]))
     else:
         centres6 = centres
-    params = (P, IP, RP, RIP, SEG, centres6, np.ascontiguousarray(first.widths))
-    state = (S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW)
-    return Batch(runs=runs, dt=dt, steps=steps, params=params, state=state, acc=(ACC, RACC))
+    params = Params(P, IP, RP, RIP, SEG, centres6, np.array(first.widths, order="C"))
+    state = State(S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW)
+    return Batch(
+        runs=runs,
+        dt=dt,
+        steps=steps,
+        steady_from=first.steady_from,
+        separation_every=first.separation_every,
+        params=params,
+        state=state,
+        acc=Acc(ACC, RACC),
+    )

@@ -18,7 +18,7 @@ from ppcrl.core import layout as L
 from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
 from ppcrl.core.variants import available_cores, tiles_for
-from ppcrl.engine.batch import Batch
+from ppcrl.engine.batch import Acc, Batch, Params, State
 from ppcrl.engine.padding import is_padded, padded
 
 SEP_EXACT_MAX = 64
@@ -44,9 +44,9 @@ def n_log_samples(steps: int, log_every: int) -> int:
 
 def _kd_separation(batch: Batch, t: float) -> None:
     """Fold the nearest-neighbour distance at time t into each run's minimum separation."""
-    S, ALIVE = batch.state[0], batch.state[7]
-    P, RIP = batch.params[0], batch.params[3]
-    RACC = batch.acc[1]
+    S, ALIVE = batch.state.S, batch.state.ALIVE
+    P, RIP = batch.params.P, batch.params.RIP
+    RACC = batch.acc.RACC
     for r in range(batch.n_runs):
         if RACC[L.R_DIV_STEP, r] >= 0:
             continue
@@ -70,23 +70,23 @@ def pad_batch(batch: Batch) -> None:
     for j in pi:
         if not is_padded(params[j]):
             params[j] = padded(params[j])
-            batch.params = tuple(params)
+            batch.params = Params(*params)
     state = list(batch.state)
     for j, a in enumerate(state):
         if a.ndim > 1 and not is_padded(a):
             state[j] = padded(a)
-            batch.state = tuple(state)
+            batch.state = State(*state)
     acc = list(batch.acc)
     for j, a in enumerate(acc):
         if not is_padded(a):
             acc[j] = padded(a)
-            batch.acc = tuple(acc)
+            batch.acc = Acc(*acc)
     del params, state, acc
 
 
 def has_faults(batch: Batch) -> bool:
     """Whether any sensor, link, disturbance or gust fault is on in the batch."""
-    P, IP, RP = batch.params[0], batch.params[1], batch.params[2]
+    P, IP, RP = batch.params.P, batch.params.IP, batch.params.RP
     return bool(
         IP[L.MEAS_ON].any()
         or IP[L.LEAD_DELAY].any()
@@ -108,8 +108,8 @@ def choose_kernel(batch: Batch, lanes: int | None = None):
     unless given), the fault pre-step and the literal law only if used. Every variant
     computes the same bits for a batch it can run."""
     lanes = lanes or tile_lanes(batch)
-    literal = bool((batch.params[1][L.KIND] == L.LITERAL).any())
-    return tiles_for(batch.params[5].shape[0], lanes, has_faults(batch), literal)
+    literal = bool((batch.params.IP[L.KIND] == L.LITERAL).any())
+    return tiles_for(batch.params.centres.shape[0], lanes, has_faults(batch), literal)
 
 
 def run_groups(first: np.ndarray, count: np.ndarray, target: int) -> np.ndarray:
@@ -157,7 +157,7 @@ def _split(groups: np.ndarray, RIP: np.ndarray, parts: int) -> list[np.ndarray]:
 def run_batch(
     batch: Batch,
     log_every: int = 0,
-    separation_every: int = 1,
+    separation_every: int | None = None,
     parallel: bool | None = None,
     progress=None,
     lanes: int | None = None,
@@ -167,20 +167,23 @@ def run_batch(
     parallel: None picks threads for large batches, True/False forces them on/off; results
     are the same bits either way. progress: optional callable(steps_done, steps_total)
     called between chunks. lanes: lanes per tile (default `tile_lanes`; same bits).
+    separation_every: steps between separation checks (default: the scenario's).
     """
     n, dt = batch.steps, batch.dt
     pad_batch(batch)
-    nodes = batch.params[5].shape[0]
+    nodes = batch.params.centres.shape[0]
     n_log = n_log_samples(n, log_every)
     nvars = L.NLOG_FIXED + 2 * nodes
     log = np.full((n_log, nvars, batch.n_agents), np.nan) if n_log else np.zeros((1, nvars, 1))
     llog = np.full((n_log, 6, batch.n_runs), np.nan) if n_log else np.zeros((1, 6, 1))
     log = padded(log)
     llog = padded(llog)
-    RIP = batch.params[3]
+    RIP = batch.params.RIP
     max_m = int(RIP[L.R_COUNT].max())
     exact = max_m <= SEP_EXACT_MAX
-    steady_from = int(np.ceil((1.0 - batch.runs[0].scenario.sim.steady_fraction) * n))
+    steady_from = batch.steady_from
+    if separation_every is None:
+        separation_every = batch.separation_every
     lanes = lanes or tile_lanes(batch)
     kernel = choose_kernel(batch, lanes)
     chunk = separation_every if not exact else max(1, min(n + 1, 500))

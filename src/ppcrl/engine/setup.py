@@ -6,7 +6,7 @@ from it, so a seed fixes the run bit for bit.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -19,10 +19,15 @@ AXES = "xyz"
 
 @dataclass(frozen=True)
 class Resolved:
-    """Numbers of one run. M followers, L RBF nodes; arrays are fresh, never shared."""
+    """Numbers of one run. M followers, L RBF nodes; arrays are read-only (a scenario is
+    resolved once and its Resolved may be shared)."""
 
     scenario: Scenario
     kind: str  # controller variant
+    dt: float  # step (s)
+    steps: int  # steps over the horizon
+    steady_from: int  # first step of the steady window
+    separation_every: int  # steps between separation checks
     offsets: np.ndarray  # (M, 3) p_ir (m)
     init: np.ndarray  # (M, 6) x, y, z, v, ψ, θ (m, m/s, rad)
     mu0: np.ndarray  # (M, 3) funnel μ₀ (m)
@@ -39,11 +44,6 @@ class Resolved:
     @property
     def count(self) -> int:
         return int(self.offsets.shape[0])
-
-    @property
-    def steps(self) -> int:
-        sim = self.scenario.sim
-        return round(sim.duration / sim.dt)
 
 
 def _weights(value: float | list[float], nodes: int) -> np.ndarray:
@@ -97,9 +97,21 @@ def _disturbance(sc: Scenario, m: int, rng: np.random.Generator) -> np.ndarray:
 def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
     """Resolve followers, initial conditions, funnel sizes and draws; check the funnel.
 
-    Raises ScenarioError naming the UAV, axis, error and bound when an initial error does
-    not lie strictly inside its funnel (|ω_k(0)| < ζ_k(0)).
+    Computed once per scenario (scenarios are immutable) and kept on it; `kind` overrides
+    the scenario's controller variant. Raises ScenarioError naming the UAV, axis, error
+    and bound when an initial error does not lie strictly inside its funnel
+    (|ω_k(0)| < ζ_k(0)).
     """
+    kind = kind or sc.controller.kind
+    cache = sc._resolved
+    if kind not in cache:
+        base = cache.get(sc.controller.kind) or _resolve(sc)
+        cache[sc.controller.kind] = base
+        cache[kind] = base if kind == base.kind else replace(base, kind=kind)
+    return cache[kind]
+
+
+def _resolve(sc: Scenario) -> Resolved:
     rng = np.random.default_rng(sc.sim.seed)
     lead = sc.leader
     lpos = np.array(lead.position, dtype=float)
@@ -192,9 +204,18 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
         lost[loss.uav] = min(lost[loss.uav], loss.time_s)
     keys = rng.integers(0, 2**62, size=m, dtype=np.int64)
     run_key = int(rng.integers(0, 2**62))
+    sim = sc.sim
+    steps = round(sim.duration / sim.dt)
+    arrays = (offsets, init, mu0, crit, act, deta, dist, centres, widths, lost, keys)
+    for a in arrays:
+        a.setflags(write=False)
     return Resolved(
         scenario=sc,
-        kind=kind or sc.controller.kind,
+        kind=sc.controller.kind,
+        dt=sim.dt,
+        steps=steps,
+        steady_from=math.ceil((1.0 - sim.steady_fraction) * steps),
+        separation_every=sim.separation_every,
         offsets=offsets,
         init=init,
         mu0=mu0,

@@ -14,7 +14,7 @@ from ppcrl.scenario.schema import Scenario
 def _results(raw, wall_share: float) -> list[Result]:
     b = raw.batch
     ACC, RACC = b.acc
-    RIP = b.params[3]
+    RIP = b.params.RIP
     out = []
     for j, r in enumerate(b.runs):
         a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
@@ -47,10 +47,7 @@ def simulate_runs(
     results: list[Result | None] = [None] * len(runs)
     for idxs in groups.values():
         batch = build_batch([runs[i] for i in idxs])
-        sep = runs[idxs[0]].scenario.sim.separation_every
-        raw = run_batch(
-            batch, log_every=log_every, separation_every=sep, parallel=parallel, progress=progress
-        )
+        raw = run_batch(batch, log_every=log_every, parallel=parallel, progress=progress)
         for i, res in zip(idxs, _results(raw, raw.wall_time_s / len(idxs)), strict=True):
             results[i] = res
     return [r for r in results if r is not None]

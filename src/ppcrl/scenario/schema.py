@@ -6,7 +6,7 @@ the engine converts to radians. Position frame: x north, y east, z up (m).
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
 
 from ppcrl.core.kinds import ControllerKind
 
@@ -18,7 +18,9 @@ Inf = float("inf")
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=True)
+    # frozen: a validated scenario never changes, so what is derived from it (its resolved
+    # numbers, `ppcrl.engine.setup.resolve`) is computed once
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=True)
 
 
 class Sim(Strict):
@@ -246,7 +248,17 @@ class Origin(Strict):
     altitude_m: float = Field(0.0, description="altitude of z = 0")
 
 
+class Derived(dict):
+    """What is computed from a scenario and kept on it (`Scenario._resolved`): never
+    part of a comparison, so two equal scenarios stay equal whatever was derived."""
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Derived)
+
+
 class Scenario(Strict):
+    #: the resolved run per controller kind (`ppcrl.engine.setup.resolve` fills it)
+    _resolved: Derived = PrivateAttr(default_factory=Derived)
     name: str = "custom"
     description: str = ""
     sim: Sim = Field(default_factory=Sim)
