@@ -6,7 +6,7 @@ from numba import njit
 from numba.core import typed_passes
 from numba.core.runtime import _nrt_python, rtsys
 
-from ppcrl.core import libm, rbf, rng, variants
+from ppcrl.core import libm, rbf, variants
 from ppcrl.core.funnel import funnel
 from ppcrl.core.jit import _UNUSED_PASSES, LeanCompiler, NoRefcountCompiler
 
@@ -62,5 +62,5 @@ def test_the_engine_uses_them() -> None:
         variants.tiles_for(3).lanes["_control"],
     ):
         assert dispatcher._compiler.pipeline_class is NoRefcountCompiler
-    for dispatcher in (rng.uniform, rbf.basis):
+    for dispatcher in (rbf.basis,):
         assert dispatcher._compiler.pipeline_class is LeanCompiler

@@ -105,6 +105,19 @@ def test_faults_run_on_the_tiles_with_the_same_bits(fault: str) -> None:
     assert not np.array_equal(out[0][:, :6], np.array(clean.state[0]))  # the faults act
 
 
+def test_runs_with_faults_are_batched_apart_and_flagged_as_the_kernel_reads_them() -> None:
+    from ppcrl.engine.batch import run_has_faults, structure_key
+
+    cases = [{}, {"wind.constant": [1.0, 2.0, 0.0]}, *FAULTS.values()]
+    cases += [{"link.extrapolate": True}, {"sensors.bias_m": [0.0, 0.1, 0.0]}]
+    for sets in cases:
+        for name in ("paper", "vee-manoeuvre"):
+            r = resolve(_sc(name, **sets))
+            assert run_has_faults(r) == driver.has_faults(build_batch([r])), (name, sets)
+    clean, noisy = resolve(_sc("paper")), resolve(_sc("paper", **FAULTS["sensors"]))
+    assert structure_key(clean) != structure_key(noisy)
+
+
 def test_the_literal_law_has_its_own_variant() -> None:
     runs = [resolve(_sc("paper", **{"sim.seed": s}), "literal") for s in range(3)]
     assert driver.choose_kernel(build_batch(runs)).key == (7, tile.SMALL_T, False, True)

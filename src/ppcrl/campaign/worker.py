@@ -172,12 +172,8 @@ def run_chunk(plan: Plan, chunk: int) -> list[dict[str, Any]]:
                 pending.append((len(rows) - 1, resolve(scenario, kind)))
             except Exception as exc:
                 row.update(status="failed", error=_error_text(exc))
-    # runs that differ in how the driver treats a whole batch go to separate calls
-    groups: dict[tuple[float, int], list[tuple[int, Any]]] = {}
-    for item in pending:
-        sim = item[1].scenario.sim
-        groups.setdefault((sim.steady_fraction, sim.separation_every), []).append(item)
-    for items in groups.values():
+    # one call: simulate_runs batches the runs that can share a batch (`structure_key`)
+    for items in [pending] if pending else []:
         try:
             results = _simulate([r for _, r in items])
             done = list(zip(items, results, strict=True))

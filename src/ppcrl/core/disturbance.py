@@ -8,11 +8,11 @@ l_k(t) = C_k + Σ_{m<3} A_km sin(2π f_km t + φ_km)  (m/s). 'constant' uses C o
 import math
 
 from ppcrl.core import layout as L
-from ppcrl.core.jit import jit
+from ppcrl.core.jit import jit_inline
 from ppcrl.core.libm import sin
 
 
-@jit
+@jit_inline
 def additive(p, i, t):
     """(l_x, l_y, l_z) at time t (s) for agent column i of P."""
     out0 = p[L.DIST_C, i]

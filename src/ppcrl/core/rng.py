@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from ppcrl.core.jit import jit
+from ppcrl.core.jit import jit_inline
 from ppcrl.core.libm import cos, log
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -17,14 +17,14 @@ _S31 = np.uint64(31)
 _S11 = np.uint64(11)
 
 
-@jit
+@jit_inline
 def _mix(z: np.uint64) -> np.uint64:
     z = (z ^ (z >> _S30)) * _M1
     z = (z ^ (z >> _S27)) * _M2
     return z ^ (z >> _S31)
 
 
-@jit
+@jit_inline
 def uniform(key: int, counter: int, stream: int) -> float:
     """A uniform draw in (0, 1) determined by (key, counter, stream) alone."""
     z = _mix(np.uint64(key) * _GOLDEN + np.uint64(stream))
@@ -32,7 +32,7 @@ def uniform(key: int, counter: int, stream: int) -> float:
     return ((z >> _S11).item() + 0.5) * (1.0 / 9007199254740992.0)
 
 
-@jit
+@jit_inline
 def normal(key: int, counter: int, stream: int) -> float:
     """A standard normal draw (Box–Muller) determined by (key, counter, stream)."""
     u1 = uniform(key, counter, 2 * stream)

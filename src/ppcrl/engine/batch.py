@@ -78,9 +78,47 @@ class Batch:
         return len(self.runs)
 
 
+def run_has_faults(r: Resolved) -> bool:
+    """Whether the run has a sensor, link, disturbance or gust fault: what sets the flags and
+    rows `has_faults` reads (`_fill_agent_params`, `_run_params`; tests/test_tiles.py checks
+    that the two agree)."""
+    sc = r.scenario
+    sen, link, wind = sc.sensors, sc.link, sc.wind
+    return bool(
+        sen.noise_sigma_m > 0
+        or any(sen.bias_m)
+        or sen.drift_sigma_m > 0
+        or sen.delay_s > 0
+        or round(link.delay_s / r.dt) > 0
+        or link.extrapolate
+        or link.loss_probability > 0
+        or np.any(r.dist != 0.0)
+        or any(a != 0.0 for a in wind.gust_amplitude)
+        or (any(wind.turbulence_sigma) and wind.turbulence_tau_s > 0)
+    )
+
+
+def has_faults(batch: "Batch") -> bool:
+    """Whether any sensor, link, disturbance or gust fault is on in the batch's arrays (the
+    kernel variant with the fault pre-step is then needed)."""
+    P, IP, RP = batch.params.P, batch.params.IP, batch.params.RP
+    return bool(
+        IP[L.MEAS_ON].any()
+        or IP[L.LEAD_DELAY].any()
+        or IP[L.DIST_ON].any()
+        or IP[L.EXTRAP].any()
+        or (P[L.LOSS_P] > 0.0).any()
+        or (RP[L.GUST_A : L.GUST_A + 3] != 0.0).any()
+        or (RP[L.TURB_TAU] > 0.0).any()
+    )
+
+
 def structure_key(r: Resolved) -> tuple:
-    """Runs with equal keys can share a batch (one kernel call advances them together)."""
+    """Runs with equal keys can share a batch (one kernel call advances them together).
+    Runs with and without faults go to separate batches: the fault-free ones then run on
+    the variant without the fault pre-step."""
     return (
+        run_has_faults(r),
         r.dt,
         r.steps,
         r.steady_from,
@@ -168,7 +206,7 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     if len(keys) != 1:
         raise ScenarioError(
             "batch",
-            "runs differ in dt, duration, steady_fraction, separation_every, RBF "
+            "runs differ in faults, dt, duration, steady_fraction, separation_every, RBF "
             "layout or literal/other controller kind",
         )
     first = runs[0]

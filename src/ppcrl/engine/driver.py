@@ -18,7 +18,7 @@ from ppcrl.core import layout as L
 from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
 from ppcrl.core.variants import available_cores, tiles_for
-from ppcrl.engine.batch import Acc, Batch, Params, State
+from ppcrl.engine.batch import Acc, Batch, Params, State, has_faults
 from ppcrl.engine.padding import is_padded, padded
 
 SEP_EXACT_MAX = 64
@@ -82,20 +82,6 @@ def pad_batch(batch: Batch) -> None:
             acc[j] = padded(a)
             batch.acc = Acc(*acc)
     del params, state, acc
-
-
-def has_faults(batch: Batch) -> bool:
-    """Whether any sensor, link, disturbance or gust fault is on in the batch."""
-    P, IP, RP = batch.params.P, batch.params.IP, batch.params.RP
-    return bool(
-        IP[L.MEAS_ON].any()
-        or IP[L.LEAD_DELAY].any()
-        or IP[L.DIST_ON].any()
-        or IP[L.EXTRAP].any()
-        or (P[L.LOSS_P] > 0.0).any()
-        or (RP[L.GUST_A : L.GUST_A + 3] != 0.0).any()
-        or (RP[L.TURB_TAU] > 0.0).any()
-    )
 
 
 def tile_lanes(batch: Batch) -> int:
