@@ -17,7 +17,6 @@ import sys
 import threading
 import time
 import types
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -25,9 +24,9 @@ from numba import njit, typeof
 from numba.core import types as nbt
 
 from ppcrl.core import layout as L
-from ppcrl.core import step, tile
+from ppcrl.core import step, sweep, tile
 from ppcrl.core.address import address_of, by_address
-from ppcrl.core.jit import NoRefcountCompiler, compiled
+from ppcrl.core.jit import LeanCompiler, NoRefcountCompiler, compiled
 from ppcrl.core.record import rows
 
 #: the lane loops and copies: compiled apart, allocate nothing, no reference counting, no
@@ -47,6 +46,8 @@ _kernel = compiled(
     cache=True, nogil=True, error_model="numpy", _nrt=False, pipeline_class=NoRefcountCompiler
 )
 
+#: the loops over all agents of a Python-level driver (`ppcrl.core.sweep`): called from Python
+_sweep = compiled(cache=True, nogil=True, error_model="numpy", pipeline_class=LeanCompiler)
 #: the step's phases (`ppcrl.core.step`): inlined into their lane loop by Numba
 _step = compiled(cache=True, nogil=True, error_model="numpy", inline="always")
 
@@ -113,7 +114,7 @@ _BUILD_LOCK = threading.Lock()
 
 def tiles_for(
     nodes: int, lanes: int = tile.T, faults: bool = False, literal: bool = False
-) -> Callable[..., Any]:
+) -> "Variant":
     """The tile kernel for an RBF of `nodes` nodes, tiles of `lanes` lanes (T, or SMALL_T
     for small batches), with or without the fault pre-step and the literal law:
     `advance(*args, groups)` (the arguments of `advance_tiles` without F and scratch).
@@ -162,6 +163,12 @@ class Variant:
         for name in step.FUNCTIONS:
             sglb[name] = _step(copy(name, step, sglb))
             glb[name] = sglb[name]
+        # the loops of a Python-level driver (`ppcrl.core.sweep`), compiled on first use
+        wglb = dict(vars(sweep))
+        wglb.update({name: sglb[name] for name in step.FUNCTIONS})
+        self.sweeps = types.SimpleNamespace(
+            **{name: _sweep(copy(name, sweep, wglb)) for name in sweep.FUNCTIONS}
+        )
 
         glb["_lane"] = njit(cache=True, nogil=True, error_model="numpy", inline="always")(
             copy("_lane")

@@ -1,6 +1,7 @@
 """Public entry points: simulate one scenario, or many runs batched through one kernel."""
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from ppcrl.core import layout as L
 from ppcrl.engine.batch import build_batch, structure_key
@@ -9,6 +10,9 @@ from ppcrl.engine.setup import Resolved, resolve
 from ppcrl.metrics import run_metrics
 from ppcrl.result import Result
 from ppcrl.scenario.schema import Scenario
+
+if TYPE_CHECKING:
+    from ppcrl.engine.python_driver import Plant
 
 
 def _results(raw, wall_share: float) -> list[Result]:
@@ -35,11 +39,17 @@ def _results(raw, wall_share: float) -> list[Result]:
 
 
 def simulate_runs(
-    runs: Sequence[Resolved], log_every: int = 0, parallel: bool | None = None, progress=None
+    runs: Sequence[Resolved],
+    log_every: int = 0,
+    parallel: bool | None = None,
+    progress=None,
+    plant: "Plant | None" = None,
 ) -> list[Result]:
     """Simulate resolved runs, batching those that share a structure; results in input order.
 
-    wall_time_s of each result is its batch's wall time divided by the runs in it.
+    wall_time_s of each result is its batch's wall time divided by the runs in it. plant: a
+    plant written in Python (`ppcrl.engine.python_driver.Plant`) instead of the compiled
+    first-order model; the runs then go through the Python-level driver.
     """
     groups: dict[tuple, list[int]] = {}
     for idx, r in enumerate(runs):
@@ -47,19 +57,28 @@ def simulate_runs(
     results: list[Result | None] = [None] * len(runs)
     for idxs in groups.values():
         batch = build_batch([runs[i] for i in idxs])
-        raw = run_batch(batch, log_every=log_every, parallel=parallel, progress=progress)
+        if plant is None:
+            raw = run_batch(batch, log_every=log_every, parallel=parallel, progress=progress)
+        else:
+            from ppcrl.engine.python_driver import run_python
+
+            raw = run_python(batch, plant, log_every=log_every)
         for i, res in zip(idxs, _results(raw, raw.wall_time_s / len(idxs)), strict=True):
             results[i] = res
     return [r for r in results if r is not None]
 
 
 def simulate(
-    scenario: Scenario, controller: str | None = None, log_every: int | None = None
+    scenario: Scenario,
+    controller: str | None = None,
+    log_every: int | None = None,
+    plant: "Plant | None" = None,
 ) -> Result:
     """Simulate one scenario (optionally with another controller variant) → Result.
 
-    log_every: override of ``sim.log_every`` (0 disables the time series).
+    log_every: override of ``sim.log_every`` (0 disables the time series). plant: see
+    `simulate_runs`.
     """
     r = resolve(scenario, controller)
     every = scenario.sim.log_every if log_every is None else log_every
-    return simulate_runs([r], log_every=every)[0]
+    return simulate_runs([r], log_every=every, plant=plant)[0]
