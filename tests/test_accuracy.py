@@ -96,7 +96,7 @@ def test_threads_chunks_and_groups_do_not_change_bits(faulty: bool) -> None:
     k = 0
     for c in (1, 7, 50, 10**6):
         k1 = min(n + 1, k + c)
-        kern(k, k1, n, b.dt, steady, 0, 1, True, b.params, b.state, b.acc, (log, llog), groups)
+        kern(k, k1, n, b.dt, steady, 0, 1, b.params, b.state, b.acc, (log, llog), groups)
         k = k1
     assert all(np.array_equal(x, y, equal_nan=True) for x, y in zip(want, _state(b), strict=True))
 

@@ -187,7 +187,6 @@ def test_uneven_chunks_give_the_same_bits() -> None:
             int(np.ceil(0.8 * n)),
             0,
             1,
-            True,
             b.params,
             b.state,
             b.acc,

@@ -75,7 +75,6 @@ def advance_tiles(
     steady_from,
     log_every,
     sep_every,
-    sep_exact,
     params,
     state,
     acc,
@@ -90,11 +89,11 @@ def advance_tiles(
     them through these instead of linking their code in. scratch: the work arrays, sized
     for the largest group by `ppcrl.core.variants.scratch` (allocated in Python).
     """
-    _, _, _, _, _, _, _, agents_all, lfirst, lcount, live = scratch
+    _, _, _, _, _, _, _, agents_all, lfirst, lcount, live, _ = scratch
     P, _, _, RIP, _, _, _ = params
     _, _, _, _, _, _, _, ALIVE, _, _, _, _, _ = state
     ACC_, RACC = acc
-    cfg = (n, dt, steady_from, log_every, sep_every, sep_exact)
+    cfg = (n, dt, steady_from, log_every, sep_every)
     for g in range(groups.shape[0] - 1):
         g0 = groups[g]
         g1 = groups[g + 1]
@@ -138,8 +137,8 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
     """Steps k0 … k1−1 of the m agents scratch's `agents[:m]` of runs g0 … g0+nr−1 (their
     lanes lfirst[r]…, lcount[r] each; live[r]: not diverged); stops after a step at which a
     run turned non-finite. Returns the next step to do. cfg: (n, dt, steady_from,
-    log_every, sep_every, sep_exact) as `advance_tiles` takes them."""
-    n, dt, steady_from, log_every, sep_every, sep_exact = cfg
+    log_every, sep_every) as `advance_tiles` takes them."""
+    n, dt, steady_from, log_every, sep_every = cfg
     (
         whole,
         rbuf_all,
@@ -152,6 +151,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
         lfirst,
         lcount,
         live,
+        near,
     ) = scratch
     nrow = NODES + NB * NN
     P, IP, RP, RIP, SEG, centres, widths = params
@@ -191,7 +191,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
     # rest of its run) over the segment's steps, and each run takes the square root of
     # its lanes' minimum when the segment ends: the min over steps of √(min over pairs)
     # exactly (√ is monotonic and correctly rounded, a minimum does not depend on order).
-    # Other runs pair up agent by agent every step.
+    # Other runs keep a list of near pairs (`_near_min2`), rebuilt when it may miss one.
     ahead = ahead_all[: ntile * T]
     ahead[:] = 0
     lanes_sep = sep_all[:nr]
@@ -207,11 +207,13 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
                 ahead[first + a] = cnt - 1 - a
     sepm = sepm_all[: ntile * T]
     sepm[:] = math.inf
+    _, _, _, _, _, _, near_valid = near
+    near_valid[:nr] = False  # the lanes changed: every near-pair list is built anew
     k_next = k1
     for k in range(k0, k1):
         t = k * dt
         logging = log_every > 0 and k % log_every == 0
-        sep_due = sep_exact and k % sep_every == 0
+        sep_due = k % sep_every == 0
         if sep_due and reach > 0:
             for tl in range(ntile):
                 _separation_at(F, buf, tl * nrow * T, ahead, sepm, tl * T, reach)
@@ -230,17 +232,9 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
                     LLOG[k // log_every, c, r] = rbuf[q + (R_LS + c) * T]
             first = lfirst[rr]
             last = first + lcount[rr]
-            if sep_due and not lanes_sep[rr]:
+            if sep_due and not lanes_sep[rr] and last - first > 1:
                 # min of squared distances, one square root (as above)
-                best2 = math.inf
-                for a in range(first, last):
-                    pa = pos[a]
-                    for b in range(a + 1, last):
-                        pb = pos[b]
-                        dx = buf[pa + X * T] - buf[pb + X * T]
-                        dy = buf[pa + Y * T] - buf[pb + Y * T]
-                        dz = buf[pa + Z * T] - buf[pb + Z * T]
-                        best2 = min(best2, dx * dx + dy * dy + dz * dz)
+                best2 = _near_min2(buf, pos, first, last, rbuf, q, near, rr)
                 RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
             # segment targets: the last segment whose start is ≤ t + 1e-9; starts are
             # sorted (the scenario schema checks it), so that index only moves forward
@@ -320,6 +314,105 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
             RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
     _scatter_at(F, buf, nrow, agents, m, S, CA, CC, PH_, CMD, ACC_)
     return k_next
+
+
+#: a near-pair list holds the pairs closer than (1 + NEAR_SKIN) × the least distance at
+#: its build; NEAR_PAIRS pairs per agent at most (more: that step is checked in full)
+NEAR_SKIN = 0.5
+NEAR_PAIRS = 16
+
+
+def _near_min2(buf, pos, first, last, rbuf, q, near, rr):
+    """The least squared distance between two of lanes first … last−1 (one run; its
+    leader's lane at q of rbuf), exactly, from a list of near pairs.
+
+    The list (built here when needed, `near` = perm, ref, pairs, rlist, pstart, pcount,
+    valid) holds every pair closer than R = rlist[rr] when it was built, and ref each
+    agent's position relative to the leader then. Distances are translation-invariant, so
+    if no agent has moved more than D relative to the leader since, a pair not on the list
+    is still at least R − 2D apart: while the list's least distance is below that bound it
+    is the run's least distance, else the list is built again. Building sorts the lanes by
+    x (insertion sort: the order barely changes between builds) and sweeps them, pruning
+    on the x gap alone (a squared sum never falls below one of its terms), so the minimum
+    is exact, bit for bit what all pairs give.
+    """
+    perm, ref, pairs, rlist, pstart, pcount, valid = near
+    lx = rbuf[q + R_LS * T]
+    ly = rbuf[q + (R_LS + 1) * T]
+    lz = rbuf[q + (R_LS + 2) * T]
+    if valid[rr]:
+        d2max = 0.0
+        for a in range(first, last):
+            pa = pos[a]
+            ex = buf[pa + X * T] - lx - ref[3 * a]
+            ey = buf[pa + Y * T] - ly - ref[3 * a + 1]
+            ez = buf[pa + Z * T] - lz - ref[3 * a + 2]
+            d2max = max(d2max, ex * ex + ey * ey + ez * ez)
+        best2 = math.inf
+        p0 = pstart[rr]
+        for j in range(p0, p0 + pcount[rr]):
+            pa = pos[pairs[2 * j]]
+            pb = pos[pairs[2 * j + 1]]
+            dx = buf[pa + X * T] - buf[pb + X * T]
+            dy = buf[pa + Y * T] - buf[pb + Y * T]
+            dz = buf[pa + Z * T] - buf[pb + Z * T]
+            best2 = min(best2, dx * dx + dy * dy + dz * dz)
+        bound = rlist[rr] - 2.0 * math.sqrt(d2max)
+        if bound > 0.0 and best2 < bound * bound * (1.0 - 1e-9):
+            return best2
+    # build: lanes sorted by x, then the exact least distance by a sweep
+    for a in range(first, last):
+        perm[a] = a
+    for a in range(first + 1, last):
+        la = perm[a]
+        xa = buf[pos[la] + X * T]
+        b = a - 1
+        while b >= first and buf[pos[perm[b]] + X * T] > xa:
+            perm[b + 1] = perm[b]
+            b -= 1
+        perm[b + 1] = la
+    best2 = math.inf
+    for a in range(first, last):
+        pa = pos[perm[a]]
+        for b in range(a + 1, last):
+            pb = pos[perm[b]]
+            dx = buf[pa + X * T] - buf[pb + X * T]
+            if dx * dx >= best2:
+                break
+            dy = buf[pa + Y * T] - buf[pb + Y * T]
+            dz = buf[pa + Z * T] - buf[pb + Z * T]
+            best2 = min(best2, dx * dx + dy * dy + dz * dz)
+    # the list: every pair closer than R, and the positions relative to the leader
+    radius = math.sqrt(best2) * (1.0 + NEAR_SKIN)
+    r2 = radius * radius
+    p0 = NEAR_PAIRS * first
+    cap = NEAR_PAIRS * (last - first)
+    count = 0
+    for a in range(first, last):
+        pa = pos[perm[a]]
+        for b in range(a + 1, last):
+            pb = pos[perm[b]]
+            dx = buf[pa + X * T] - buf[pb + X * T]
+            if dx * dx >= r2:
+                break
+            dy = buf[pa + Y * T] - buf[pb + Y * T]
+            dz = buf[pa + Z * T] - buf[pb + Z * T]
+            if dx * dx + dy * dy + dz * dz < r2 and count < cap:
+                pairs[2 * (p0 + count)] = perm[a]
+                pairs[2 * (p0 + count) + 1] = perm[b]
+                count += 1
+            elif dx * dx + dy * dy + dz * dz < r2:
+                count = cap + 1  # too many near pairs: no list, check in full next time
+    for a in range(first, last):
+        pa = pos[a]
+        ref[3 * a] = buf[pa + X * T] - lx
+        ref[3 * a + 1] = buf[pa + Y * T] - ly
+        ref[3 * a + 2] = buf[pa + Z * T] - lz
+    rlist[rr] = radius
+    pstart[rr] = p0
+    pcount[rr] = count
+    valid[rr] = count <= cap and math.isfinite(radius) and radius > 0.0
+    return best2
 
 
 def _wind(RP, GUST, RW, r, t, dt):

@@ -87,7 +87,7 @@ CALLS = {
     for index, (name, argtypes, restype) in enumerate(BY_ADDRESS)
 }
 #: the scalar parts compiled into the kernel
-_PARTS = ("_segment", "_wind", "_turbulence")
+_PARTS = ("_segment", "_near_min2", "_wind", "_turbulence")
 
 #: seconds to wait for a lane loop the helper is compiling (one takes ≈ 0.1–2 s) before
 #: compiling it here instead: a helper that hangs must not hang this process
@@ -186,7 +186,7 @@ class Variant:
         self._lock = threading.Lock()
 
     def __call__(self, *args: Any) -> None:
-        work = scratch(self.key, args[8][3], args[-1])
+        work = scratch(self.key, args[7].RIP, args[-1])  # args[7]: the batch Params
         if self.addresses is None:
             with self._lock:
                 if self.addresses is None:
@@ -239,6 +239,15 @@ def scratch(key: tuple[int, int, bool, bool], RIP: np.ndarray, groups: np.ndarra
         np.empty(runs, dtype=np.int64),
         np.empty(runs, dtype=np.int64),
         np.empty(runs, dtype=np.bool_),
+        (  # the near-pair lists of `tile._near_min2`
+            np.empty(most, dtype=np.int64),
+            np.empty(3 * most),
+            np.empty(2 * tile.NEAR_PAIRS * most, dtype=np.int64),
+            np.empty(runs),
+            np.empty(runs, dtype=np.int64),
+            np.empty(runs, dtype=np.int64),
+            np.zeros(runs, dtype=np.bool_),
+        ),
     )
 
 

@@ -1,9 +1,8 @@
-"""Drive the kernel over the horizon: chunking, logging buffers, large-formation separation.
+"""Drive the kernel over the horizon: chunking, logging buffers, threads.
 
 Memory with logging off is O(agents): the per-agent state, parameters and streaming
-accumulators (a few hundred doubles). Minimum separation is exact (all pairs, inside the
-kernel) for runs of up to `SEP_EXACT_MAX` followers and uses a k-d tree (SciPy cKDTree,
-O(M log M)) every `separation_every` steps above that.
+accumulators (a few hundred doubles). Minimum separation is exact for every formation
+size, inside the kernel, every `separation_every` steps (`ppcrl.core.tile._near_min2`).
 """
 
 import itertools
@@ -12,7 +11,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ppcrl.core import layout as L
 from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
@@ -21,7 +19,6 @@ from ppcrl.core.variants import available_cores, tiles_for
 from ppcrl.engine.batch import Acc, Batch, Params, State, has_faults
 from ppcrl.engine.padding import is_padded, padded
 
-SEP_EXACT_MAX = 64
 PARALLEL_MIN_AGENTS = 64
 #: agents per run group (the unit of cache blocking and of parallel work)
 GROUP_AGENTS = 256
@@ -40,23 +37,6 @@ class RawOutput:
 
 def n_log_samples(steps: int, log_every: int) -> int:
     return steps // log_every + 1 if log_every > 0 else 0
-
-
-def _kd_separation(batch: Batch, t: float) -> None:
-    """Fold the nearest-neighbour distance at time t into each run's minimum separation."""
-    S, ALIVE = batch.state.S, batch.state.ALIVE
-    P, RIP = batch.params.P, batch.params.RIP
-    RACC = batch.acc.RACC
-    for r in range(batch.n_runs):
-        if RACC[L.R_DIV_STEP, r] >= 0:
-            continue
-        a, m = int(RIP[L.R_FIRST, r]), int(RIP[L.R_COUNT, r])
-        flying = (ALIVE[a : a + m] == 1.0) & (t < P[L.LOST_AT, a : a + m])
-        pos = S[:3, a : a + m][:, flying].T
-        if pos.shape[0] < 2:
-            continue
-        d, _ = cKDTree(pos).query(pos, k=2)
-        RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], float(d[:, 1].min()))
 
 
 def pad_batch(batch: Batch) -> None:
@@ -165,14 +145,12 @@ def run_batch(
     log = padded(log)
     llog = padded(llog)
     RIP = batch.params.RIP
-    max_m = int(RIP[L.R_COUNT].max())
-    exact = max_m <= SEP_EXACT_MAX
     steady_from = batch.steady_from
     if separation_every is None:
         separation_every = batch.separation_every
     lanes = lanes or tile_lanes(batch)
     kernel = choose_kernel(batch, lanes)
-    chunk = separation_every if not exact else max(1, min(n + 1, 500))
+    chunk = max(1, min(n + 1, 500))
     workers = worker_count(batch.n_agents, parallel)
     target = max(lanes, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
     groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
@@ -183,8 +161,6 @@ def run_batch(
         k = 0
         while k <= n:
             k1 = min(n + 1, k + chunk)
-            if not exact and k % separation_every == 0:
-                _kd_separation(batch, k * dt)
             args = (
                 k,
                 k1,
@@ -193,7 +169,6 @@ def run_batch(
                 steady_from,
                 log_every,
                 separation_every,
-                exact,
                 batch.params,
                 batch.state,
                 batch.acc,
