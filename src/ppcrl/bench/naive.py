@@ -25,7 +25,7 @@ def interpreted(
 ) -> types.SimpleNamespace:
     """The interpreted functions the baselines call (see `ppcrl.bench.pure.pure`), with the
     step's compile-time constants for `nodes` RBF nodes and the literal law on or off."""
-    c = {"NN": nodes, "LITERAL": literal}
+    c = {"NN": nodes, "LAW": step._literal_law if literal else step._position_law}
     return types.SimpleNamespace(
         load=pure(load, exact),
         control=pure(step.control, exact, c),

@@ -17,7 +17,7 @@ A step of follower i at sample k (t = k dt) is, in order:
 Every function reads and writes the record at `buf[p + ROW*s]` (s the row stride: the
 tile's lane count, or 1), calls the core's scalar functions in a fixed order and is
 inlined into its driver's loop, so every driver computes the same bits. `NN` (RBF
-nodes), `FAULTS` and `LITERAL` are compile-time constants: each compiled variant of the
+nodes), `MEASURED`, `LAW` and `TRUE_ERROR` are compile-time choices: each compiled variant of the
 driver (`ppcrl.core.variants`) compiles its own copy of these functions with its values,
 so the loops over nodes unroll
 and the code of a switch that is off is never compiled.
@@ -113,14 +113,29 @@ from ppcrl.core.sample import error_terms
 
 #: compile-time constants of a variant (defaults; `ppcrl.core.variants` sets them per copy)
 NN = 7
-FAULTS = False
-LITERAL = False
+MEASURED = X
+
+
+def configure(nodes: int, faults: bool, literal: bool) -> dict:
+    """The module constants of a variant: NN, MEASURED (the controller's position rows) and
+    the names of the functions `control` calls as LAW and TRUE_ERROR, so that `control`
+    has no branch on a switch and a switched-off law or fault path is never compiled into
+    a variant."""
+    return {
+        "NN": nodes,
+        "MEASURED": MEAS if faults else X,
+        "LAW": "_literal_law" if literal else "_position_law",
+        "TRUE_ERROR": "_true_error" if faults else "_same_error",
+    }
+
 
 #: the functions a variant copies, callees before callers
 FUNCTIONS = (
     "measure",
     "_literal_law",
     "_position_law",
+    "_same_error",
+    "_true_error",
     "_accumulate",
     "control",
     "learn",
@@ -218,10 +233,10 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
 
 
 @jit_internal
-def _literal_law(buf, p, s, w0, w1, w2, z0, z1, z2):
+def _literal_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
     """Law (22) as printed on ξ = [ω; Δφ] with the leader feed-forward (kind literal), the
-    basis on the 6-vector e with centres [c_j, c_j]. Fills φ and returns
-    (v*, ψ*, θ*, s, Ψ̂ drive, e_x, e_y, e_z, (χ̂_aᵀφ)_x, _y, _z)."""
+    basis on the 6-vector e with centres [c_j, c_j] (ζ̇ unused). Fills φ and returns what
+    `_position_law` returns (e is ω's transform, so et = e)."""
     c = buf[p + GC * s]
     a2 = buf[p + A2 * s]
     l3 = buf[p + (LEAD + 3) * s]
@@ -278,7 +293,7 @@ def _literal_law(buf, p, s, w0, w1, w2, z0, z1, z2):
     v_cmd = min(max(l3 + u0, buf[p + VMIN * s]), buf[p + VMAX * s])
     pmax = buf[p + PMAX * s]
     th_cmd = min(max(l5 + u2, -pmax), pmax)
-    return v_cmd, l4 + u1, th_cmd, ss, ee * ss / a2, e0, e1, e2, o0, o1, o2
+    return v_cmd, l4 + u1, th_cmd, ss, ee * ss / a2, e0, e1, e2, o0, o1, o2, e0, e1, e2
 
 
 @jit_internal
@@ -356,20 +371,16 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
 def control(buf, p, s, t, kf, rate_limited, steady, dt):
     """Step 2: funnel, law, actuator limits, U, V and the metrics of sample kf (float k).
 
-    With FAULTS the controller's inputs are the measured position (rows MEAS) and the
-    packet, and the metrics use the true error (rows X…, TRUE_LEAD); without, they agree.
+    The controller reads the position at rows MEASURED (MEAS with faults, else X) and the
+    packet, the law is LAW, and the metrics use TRUE_ERROR's error (rows X…, TRUE_LEAD
+    with faults; without, the measured one): the variant's choices (`configure`).
     """
     rho = buf[p + RHO * s]
     mu_inf = buf[p + MU_INF * s]
     ex = exp(-rho * t)
-    if FAULTS:
-        mx = buf[p + MEAS * s]
-        my = buf[p + (MEAS + 1) * s]
-        mz = buf[p + (MEAS + 2) * s]
-    else:
-        mx = buf[p + X * s]
-        my = buf[p + Y * s]
-        mz = buf[p + Z * s]
+    mx = buf[p + MEASURED * s]
+    my = buf[p + (MEASURED + 1) * s]
+    mz = buf[p + (MEASURED + 2) * s]
     w0 = mx - buf[p + LEAD * s] - buf[p + OFF * s]
     w1 = my - buf[p + (LEAD + 1) * s] - buf[p + (OFF + 1) * s]
     w2 = mz - buf[p + (LEAD + 2) * s] - buf[p + (OFF + 2) * s]
@@ -383,17 +394,9 @@ def control(buf, p, s, t, kf, rate_limited, steady, dt):
     dmu = (buf[p + (MU0 + 2) * s] - mu_inf) * ex
     z2 = dmu + mu_inf
     zd2 = -rho * dmu
-    if LITERAL:
-        v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2 = _literal_law(
-            buf, p, s, w0, w1, w2, z0, z1, z2
-        )
-        et0 = e0
-        et1 = e1
-        et2 = e2
-    else:
-        (v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2, et0, et1, et2) = _position_law(
-            buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2
-        )
+    (v_cmd, psi_cmd, th_cmd, ss, drive, e0, e1, e2, o0, o1, o2, et0, et1, et2) = LAW(
+        buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2
+    )
     v_cmd, psi_cmd, th_cmd = limits_scalar(
         v_cmd,
         psi_cmd,
@@ -431,17 +434,7 @@ def control(buf, p, s, t, kf, rate_limited, steady, dt):
     buf[p + (E + 1) * s] = e1
     buf[p + (E + 2) * s] = e2
     # metrics on the true error and its transform (the controller's when nothing differs)
-    if FAULTS:
-        wt0 = buf[p + X * s] - buf[p + TRUE_LEAD * s] - buf[p + OFF * s]
-        wt1 = buf[p + Y * s] - buf[p + (TRUE_LEAD + 1) * s] - buf[p + (OFF + 1) * s]
-        wt2 = buf[p + Z * s] - buf[p + (TRUE_LEAD + 2) * s] - buf[p + (OFF + 2) * s]
-        et0 = transform(wt0, z0)[0]
-        et1 = transform(wt1, z1)[0]
-        et2 = transform(wt2, z2)[0]
-    else:
-        wt0 = w0
-        wt1 = w1
-        wt2 = w2
+    wt0, wt1, wt2, et0, et1, et2 = TRUE_ERROR(buf, p, s, w0, w1, w2, z0, z1, z2, et0, et1, et2)
     buf[p + W * s] = wt0
     buf[p + (W + 1) * s] = wt1
     buf[p + (W + 2) * s] = wt2
@@ -465,6 +458,21 @@ def control(buf, p, s, t, kf, rate_limited, steady, dt):
         et2,
         mu_inf,
     )
+
+
+@jit_internal
+def _same_error(buf, p, s, w0, w1, w2, z0, z1, z2, et0, et1, et2):
+    """Without faults the true error is the measured one: (ω, its transform) unchanged."""
+    return w0, w1, w2, et0, et1, et2
+
+
+@jit_internal
+def _true_error(buf, p, s, w0, w1, w2, z0, z1, z2, et0, et1, et2):
+    """With faults: the true error ω (rows X …, TRUE_LEAD) and its transform."""
+    wt0 = buf[p + X * s] - buf[p + TRUE_LEAD * s] - buf[p + OFF * s]
+    wt1 = buf[p + Y * s] - buf[p + (TRUE_LEAD + 1) * s] - buf[p + (OFF + 1) * s]
+    wt2 = buf[p + Z * s] - buf[p + (TRUE_LEAD + 2) * s] - buf[p + (OFF + 2) * s]
+    return wt0, wt1, wt2, transform(wt0, z0)[0], transform(wt1, z1)[0], transform(wt2, z2)[0]
 
 
 @jit_internal
@@ -628,3 +636,8 @@ def log_sample(buf, p, s, LOG, j, i):
     o1 = buf[p + (O + 1) * s]
     o2 = buf[p + (O + 2) * s]
     LOG[j, L.LOG_ACTOR_OUT, i] = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+
+
+#: the defaults of a variant's choices (`configure`): the position law, no faults
+LAW = _position_law
+TRUE_ERROR = _same_error

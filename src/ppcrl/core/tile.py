@@ -128,7 +128,7 @@ def advance_tiles(
                     k_end = kl
             if not live[:nr].any():
                 break
-            k = _segment(k, k_end, cfg, params, state, acc, logs, g0, nr, m, scratch, F)
+            k = _segment_at(F, k, k_end, cfg, params, state, acc, logs, g0, nr, m, scratch, F)
             if k > n:
                 break
 
@@ -234,7 +234,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
             last = first + lcount[rr]
             if sep_due and not lanes_sep[rr] and last - first > 1:
                 # min of squared distances, one square root (as above)
-                best2 = _near_min2(buf, pos, first, last, rbuf, q, near, rr)
+                best2 = _near_min2_at(F, buf, pos, first, last, rbuf, q, near, rr)
                 RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
             # segment targets: the last segment whose start is ≤ t + 1e-9; starts are
             # sorted (the scenario schema checks it), so that index only moves forward
@@ -590,3 +590,4 @@ def _unbound(*args: Any) -> Any:
 
 _control_at = _integrate_at = _measure_at = _pad_at = _leader_velocity_at = _unbound
 _leader_step_at = _separation_at = _finite_at = _gather_at = _scatter_at = _log_at = _unbound
+_near_min2_at = _segment_at = _unbound

@@ -26,6 +26,7 @@ from numba.core import types as nbt
 from ppcrl.core import layout as L
 from ppcrl.core import step, sweep, tile
 from ppcrl.core.address import address_of, by_address
+from ppcrl.core.arrays import Acc, Params, State
 from ppcrl.core.jit import LeanCompiler, NoRefcountCompiler, compiled
 from ppcrl.core.record import rows
 
@@ -61,9 +62,10 @@ _P2, _I2, _P3 = (
     nbt.Array(nbt.float64, 3, "A"),
 )
 _C2 = nbt.Array(nbt.float64, 2, "C")
-#: the lane loops the kernel calls by address, with the argument and return types it
-#: calls them with
-BY_ADDRESS = (
+#: the near-pair lists of `tile._near_min2` (`scratch`)
+_NEAR = nbt.Tuple((_IA, _A, _IA, _A, _IA, _IA, nbt.Array(nbt.boolean, 1, "C")))
+#: the lane loops the kernel calls by address
+_LANE_LOOPS = (
     ("_control", (_A, _I, _F, _I, _B, _B, _F), _N),
     ("_integrate", (_A, _I, _F), _N),
     ("_measure", (_A, _I, _I, _IA, _I, _I, _F, _F, _P2, _I2, _P2, _P2, _P3, _P3, _P2), _N),
@@ -79,6 +81,39 @@ BY_ADDRESS = (
     ),
     ("_scatter", (_A, _I, _IA, _I, _P2, _P3, _P3, _A, _P2, _P2), _N),
     ("_log", (_A, _I, _I, _P3, _I, _IA, _I), _N),
+    ("_near_min2", (_A, _IA, _I, _I, _A, _I, _NEAR, _I), nbt.float64),
+)
+#: the batch, logs, work arrays and run settings as the kernel passes them to `_segment`
+_BA = nbt.Array(nbt.boolean, 1, "C")
+_PARAMS = nbt.NamedTuple((_P2, _I2, _P2, _I2, _P3, _C2, _A), Params)
+_STATE = nbt.NamedTuple((_P2, _P3, _P3, _A, _P2, _P2, _P2, _A, _P3, _P2, _P2, _P3, _P2), State)
+_ACC = nbt.NamedUniTuple(_P2, 2, Acc)
+_SCRATCH = nbt.Tuple((_A, _A, _IA, _IA, _BA, _A, _IA, _IA, _IA, _IA, _BA, _NEAR))
+_CFG = nbt.Tuple((_I, _F, _I, _I, _I))
+_ADDRESSES = nbt.UniTuple(_I, len(_LANE_LOOPS) + 1)
+#: what the kernel calls by address, with the argument and return types it calls them
+#: with: the lane loops and the per-segment loop `_segment` (compiled apart, so that the
+#: helper process can take it, and not optimized again inside the kernel)
+BY_ADDRESS = (
+    *_LANE_LOOPS,
+    (
+        "_segment",
+        (
+            _I,
+            _I,
+            _CFG,
+            _PARAMS,
+            _STATE,
+            _ACC,
+            nbt.UniTuple(_P3, 2),
+            _I,
+            _I,
+            _I,
+            _SCRATCH,
+            _ADDRESSES,
+        ),
+        _I,
+    ),
 )
 TYPES = {name: (argtypes, restype) for name, argtypes, restype in BY_ADDRESS}
 #: the intrinsics the kernel calls them with: name_at(F, *args), F the addresses
@@ -87,7 +122,7 @@ CALLS = {
     for index, (name, argtypes, restype) in enumerate(BY_ADDRESS)
 }
 #: the scalar parts compiled into the kernel
-_PARTS = ("_segment", "_near_min2", "_wind", "_turbulence")
+_PARTS = ("_wind", "_turbulence")
 
 #: seconds to wait for a lane loop the helper is compiling (one takes ≈ 0.1–2 s) before
 #: compiling it here instead: a helper that hangs must not hang this process
@@ -96,8 +131,10 @@ HELPER_PATIENCE = 120.0
 #: first) while this process compiles the kernel and then works through the same list
 #: from the other end; each side loads from the cache what the other has finished
 ORDER = (
+    "_segment",
     "_control",
     "_integrate",
+    "_near_min2",
     "_gather",
     "_measure",
     "_leader_step",
@@ -140,11 +177,11 @@ class Variant:
     def __init__(self, nodes: int, lanes: int, faults: bool, literal: bool) -> None:
         if lanes not in (tile.T, tile.SMALL_T):
             raise ValueError(f"lanes: must be {tile.T} or {tile.SMALL_T}, not {lanes}")
-        constants = {"NN": nodes, "FAULTS": faults, "LITERAL": literal}
         glb = dict(vars(tile))
-        glb.update(T=lanes, **constants, **CALLS)
+        glb.update(T=lanes, NN=nodes, FAULTS=faults, LITERAL=literal, **CALLS)
+        choices = step.configure(nodes, faults, literal)
         sglb = dict(vars(step))
-        sglb.update(constants)
+        sglb.update(NN=nodes, MEASURED=choices["MEASURED"])
         suffix = f"_n{nodes}_t{lanes}" + ("_f" if faults else "") + ("_l" if literal else "")
 
         def copy(
@@ -163,6 +200,8 @@ class Variant:
         for name in step.FUNCTIONS:
             sglb[name] = _step(copy(name, step, sglb))
             glb[name] = sglb[name]
+        sglb["LAW"] = sglb[choices["LAW"]]
+        sglb["TRUE_ERROR"] = sglb[choices["TRUE_ERROR"]]
         # the loops of a Python-level driver (`ppcrl.core.sweep`), compiled on first use
         wglb = dict(vars(sweep))
         wglb.update({name: sglb[name] for name in step.FUNCTIONS})

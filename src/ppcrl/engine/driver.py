@@ -13,10 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppcrl.core import layout as L
+from ppcrl.core.arrays import Acc, Params, State
 from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
 from ppcrl.core.variants import available_cores, tiles_for
-from ppcrl.engine.batch import Acc, Batch, Params, State, has_faults
+from ppcrl.engine.batch import Batch, has_faults
 from ppcrl.engine.padding import is_padded, padded
 
 PARALLEL_MIN_AGENTS = 64
