@@ -17,9 +17,9 @@ Definitions (all on the default ppc-rl controller, dt = 0.01 s, logging off unle
   assembling the batch (its temporaries included).
 - warm-up: first simulation minus second in a fresh interpreter, with an empty
   NUMBA_CACHE_DIR (cold) and again with the same directory (cached): of one short paper
-  run (warmup_seconds_*: the general kernel, what `ppcrl run` compiles) and of a batch of
-  32 such runs (warmup_seconds_*_batch: the vectorized tile kernel, what batches,
-  sweeps and campaigns compile).
+  run (warmup_seconds_*: the 8-lane variant of the compiled driver, what `ppcrl run`
+  compiles) and of a batch of 32 such runs (warmup_seconds_*_batch: the 64-lane variant,
+  what batches, sweeps and campaigns compile).
 """
 
 import datetime

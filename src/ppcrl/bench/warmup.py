@@ -5,8 +5,8 @@
 Prints one JSON line: import_s (importing ppcrl), first_s (first simulation of a short
 paper run: compilation or cache load plus the run), second_s (the same run again) and
 warmup_s = first_s − second_s. NUMBA_CACHE_DIR decides whether the cache is cold.
-`batch` simulates 32 paper runs at once instead of one: that batch is advanced by the
-vectorized tile kernel, a lone run by the general kernel, so each compiles its own.
+`batch` simulates 32 paper runs at once instead of one: that batch takes the 64-lane
+variant of the compiled driver, a lone run the 8-lane one, so each compiles its own.
 """
 
 import json
