@@ -345,6 +345,8 @@ class _Helper:
                 with self.changed:
                     self.state[name] = word
                     self.changed.notify_all()
+        except (ValueError, OSError):  # stopped: its stdout closed under this reader
+            pass
         finally:
             with self.changed:
                 self.closed = True
