@@ -63,9 +63,18 @@ def _as_pairs(overrides: Overrides) -> list[tuple[str, Any]]:
     return pairs
 
 
+def _plain_copy(obj: Any) -> Any:
+    """A deep copy of TOML-like data, tuples as lists (as a TOML round trip gives them)."""
+    if isinstance(obj, dict):
+        return {k: _plain_copy(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain_copy(v) for v in obj]
+    return obj
+
+
 def apply_overrides(raw: dict[str, Any], overrides: Overrides) -> dict[str, Any]:
     """Set each dotted path (list items by index, e.g. followers.uavs.0.offset) in a copy."""
-    out = tomllib.loads(tomli_w.dumps(raw))  # deep copy through TOML keeps types plain
+    out = _plain_copy(raw)
     for key, value in _as_pairs(overrides):
         parts = key.split(".")
         if not all(parts):
