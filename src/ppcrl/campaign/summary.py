@@ -294,7 +294,9 @@ def figures(plan: Plan, df: pd.DataFrame, out: Path) -> list[str]:
         labels, parts, numeric = _series(plan, df, v.field)
         if not labels:
             continue
-        fig = Figure(figsize=(13.0, 7.5), layout="constrained")
+        # a fixed layout: the constrained layout engine took ≈ 0.4 s per figure
+        fig = Figure(figsize=(13.0, 7.5))
+        fig.subplots_adjust(left=0.06, right=0.98, bottom=0.08, top=0.9, wspace=0.3, hspace=0.4)
         grid = fig.subplots(2, 3)
         axes = list(grid.flat[: len(FIGURE_METRICS)])
         legend_ax = grid.flat[-1]
