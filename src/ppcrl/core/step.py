@@ -132,6 +132,7 @@ def configure(nodes: int, faults: bool, literal: bool) -> dict:
 #: the functions a variant copies, callees before callers
 FUNCTIONS = (
     "measure",
+    "packet_velocity",
     "_literal_law",
     "_position_law",
     "_same_error",
@@ -183,13 +184,6 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
     buf[p + (LEAD + 3) * s] = l3
     buf[p + (LEAD + 4) * s] = l4
     buf[p + (LEAD + 5) * s] = l5
-    lvx, lvy, lvz = leader_velocity(l3, l4, l5)
-    sh, ch = sincos(l4)
-    buf[p + LVX * s] = lvx
-    buf[p + LVY * s] = lvy
-    buf[p + LVZ * s] = lvz
-    buf[p + CH * s] = ch
-    buf[p + SH * s] = sh
     # measurement of own position
     mx = buf[p + X * s]
     my = buf[p + Y * s]
@@ -230,6 +224,21 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
             buf[p + (D0 + 3 * h) * s] += q0
             buf[p + (D0 + 3 * h + 1) * s] += q1
             buf[p + (D0 + 3 * h + 2) * s] += q2
+
+
+@jit_internal
+def packet_velocity(buf, p, s):
+    """Step 1, its vectorized part (faults): the velocity and course cos/sin of the
+    leader packet `measure` wrote (rows LEAD …) into rows LVX … SH."""
+    lvx, lvy, lvz = leader_velocity(
+        buf[p + (LEAD + 3) * s], buf[p + (LEAD + 4) * s], buf[p + (LEAD + 5) * s]
+    )
+    sh, ch = sincos(buf[p + (LEAD + 4) * s])
+    buf[p + LVX * s] = lvx
+    buf[p + LVY * s] = lvy
+    buf[p + LVZ * s] = lvz
+    buf[p + CH * s] = ch
+    buf[p + SH * s] = sh
 
 
 @jit_internal

@@ -42,7 +42,7 @@ from ppcrl.core.record import (
     Z,
 )
 from ppcrl.core.rng import normal
-from ppcrl.core.step import control, learn, log_sample, measure, plant_step
+from ppcrl.core.step import control, learn, log_sample, measure, packet_velocity, plant_step
 
 #: lanes per tile (a compile-time constant: it is what makes row distances known)
 T = 64
@@ -271,6 +271,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
             nl = min(T, m - tl * T)
             if FAULTS:
                 _measure_at(F, buf, b0, nl, agents, tl * T, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
+                _packet_velocity_at(F, buf, b0)
             _pad_at(F, buf, b0, nl)
             _control_at(F, buf, b0, t, k, k > 0, k >= steady_from, dt)
             if logging:
@@ -463,6 +464,13 @@ def _measure(buf, b, nl, agents, o, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
         measure(buf, b + l, T, i, IP[L.RUN, i], k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
 
 
+def _packet_velocity(buf, b):
+    """Step phase 1, vectorized part (faults), on every lane: the packet's velocity."""
+    tb = buf[b : b + (NODES + NB * NN) * T]
+    for l in range(T):
+        packet_velocity(tb, l, T)
+
+
 def _pad(buf, b, nl):
     """The step's inputs of the padding lanes nl … T−1: those of the tile's first lane (the
     padding computes that agent's step again and is never read back)."""
@@ -589,5 +597,6 @@ def _unbound(*args: Any) -> Any:
 
 
 _control_at = _integrate_at = _measure_at = _pad_at = _leader_velocity_at = _unbound
+_packet_velocity_at = _unbound
 _leader_step_at = _separation_at = _finite_at = _gather_at = _scatter_at = _log_at = _unbound
 _near_min2_at = _segment_at = _unbound

@@ -69,6 +69,7 @@ _LANE_LOOPS = (
     ("_control", (_A, _I, _F, _I, _B, _B, _F), _N),
     ("_integrate", (_A, _I, _F), _N),
     ("_measure", (_A, _I, _I, _IA, _I, _I, _F, _F, _P2, _I2, _P2, _P2, _P3, _P3, _P2), _N),
+    ("_packet_velocity", (_A, _I), _N),
     ("_pad", (_A, _I, _I), _N),
     ("_leader_velocity", (_A, _I), _N),
     ("_leader_step", (_A, _I, _F), _N),
@@ -142,6 +143,7 @@ ORDER = (
     "_log",
     "_leader_velocity",
     "_separation",
+    "_packet_velocity",
     "_pad",
     "_finite",
 )
@@ -216,7 +218,9 @@ class Variant:
             glb[name] = _kernel(copy(name))
         #: the lane loops this variant calls (the fault pre-step only with faults)
         self.lanes = {
-            name: _lanes(copy(name)) for name, _, _ in BY_ADDRESS if faults or name != "_measure"
+            name: _lanes(copy(name))
+            for name, _, _ in BY_ADDRESS
+            if faults or name not in ("_measure", "_packet_velocity")
         }
         self.order = tuple(name for name in ORDER if name in self.lanes)
         self.key = (nodes, lanes, faults, literal)
