@@ -9,7 +9,7 @@ lane of a tile (`buf`, p = the lane, s = T), the interpreted baselines a one-age
 from ppcrl.core import layout as L
 from ppcrl.core.jit import jit_internal
 from ppcrl.core.kinds import ACTOR_GAIN, PPC_ON
-from ppcrl.core.libm import exp
+from ppcrl.core.libm import exp, f64_from_bits
 from ppcrl.core.rbf import node_gain
 from ppcrl.core.record import (
     A2,
@@ -19,6 +19,7 @@ from ppcrl.core.record import (
     D0,
     DECAY,
     IA2,
+    KEY,
     KVE,
     MEAS,
     N_ACTOR,
@@ -45,6 +46,7 @@ def load(buf, p, s, i, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres, widt
     for c in range(3):
         buf[p + (VC + c) * s] = CMD[c, i]
     buf[p + PH * s] = PH_[i]
+    buf[p + KEY * s] = f64_from_bits(IP[L.KEY, i])
     for c in range(len(COPIED)):
         row, src = COPIED[c]
         buf[p + row * s] = P[src, i]

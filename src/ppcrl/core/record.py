@@ -70,6 +70,9 @@ MEAS = _r("measured", 3)  # the position the controller measured (faults only)
 D0 = _r("disturbance_t0", 3)  # d at t, t + dt/2, t + dt (m/s): wind plus l(t)
 DM = _r("disturbance_half", 3)
 D1 = _r("disturbance_t1", 3)
+KEY = _r("key")  # the agent's random key, as the bits of a float64 (`step.draws`)
+ND = _r("drift_draws", 3)  # this step's standard normal draws of the drift (faults)
+NZ = _r("noise_draws", 3)  # and of the position noise
 # ---- outputs of the control phase, read by the log and the integration phase ----
 W = _r("omega", 3)  # true position error ω
 ZE = _r("zeta", 3)  # funnel ζ

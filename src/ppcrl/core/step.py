@@ -38,7 +38,7 @@ from ppcrl.core.disturbance import additive
 from ppcrl.core.frame import wrap
 from ppcrl.core.funnel import transform
 from ppcrl.core.jit import jit_internal
-from ppcrl.core.libm import exp, sincos
+from ppcrl.core.libm import exp, f64_to_bits, sincos
 from ppcrl.core.plant import follower_rk4
 from ppcrl.core.rbf import node3
 from ppcrl.core.record import (
@@ -63,6 +63,7 @@ from ppcrl.core.record import (
     IA2,
     KA,
     KC,
+    KEY,
     KVE,
     LEAD,
     LVX,
@@ -77,7 +78,9 @@ from ppcrl.core.record import (
     N_GAIN,
     N_PHI,
     NB,
+    ND,
     NODES,
+    NZ,
     OFF,
     PC,
     PH,
@@ -131,6 +134,7 @@ def configure(nodes: int, faults: bool, literal: bool) -> dict:
 
 #: the functions a variant copies, callees before callers
 FUNCTIONS = (
+    "draws",
     "measure",
     "packet_velocity",
     "_literal_law",
@@ -193,15 +197,15 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
             dec = exp(-dt / P[L.DRIFT_TAU, i])
             sd = P[L.DRIFT_SD, i] * math.sqrt(1.0 - dec * dec)
             for ax in range(3):
-                DRIFT[ax, i] = DRIFT[ax, i] * dec + sd * normal(key, k, 10 + ax)
+                DRIFT[ax, i] = DRIFT[ax, i] * dec + sd * buf[p + (ND + ax) * s]
         sig = P[L.NOISE_SD, i]
         mx = mx + P[L.BIAS, i] + DRIFT[0, i]
         my = my + P[L.BIAS + 1, i] + DRIFT[1, i]
         mz = mz + P[L.BIAS + 2, i] + DRIFT[2, i]
         if sig > 0.0:
-            mx += sig * normal(key, k, 20)
-            my += sig * normal(key, k, 21)
-            mz += sig * normal(key, k, 22)
+            mx += sig * buf[p + NZ * s]
+            my += sig * buf[p + (NZ + 1) * s]
+            mz += sig * buf[p + (NZ + 2) * s]
         dm = IP[L.MEAS_DELAY, i]
         if dm > 0:
             Dm = MH.shape[0]
@@ -224,6 +228,19 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
             buf[p + (D0 + 3 * h) * s] += q0
             buf[p + (D0 + 3 * h + 1) * s] += q1
             buf[p + (D0 + 3 * h + 2) * s] += q2
+
+
+@jit_internal
+def draws(buf, p, s, k, drift, noise):
+    """Step 1, before `measure` (faults): this step's standard normal draws of the drift
+    (rows ND, when `drift`) and of the position noise (rows NZ, when `noise`), from the
+    agent's key (`ppcrl.core.rng`; streams 10 + axis and 20 + axis). Vectorized."""
+    key = f64_to_bits(buf[p + KEY * s])
+    for ax in range(3):
+        if drift:
+            buf[p + (ND + ax) * s] = normal(key, k, 10 + ax)
+        if noise:
+            buf[p + (NZ + ax) * s] = normal(key, k, 20 + ax)
 
 
 @jit_internal

@@ -42,7 +42,15 @@ from ppcrl.core.record import (
     Z,
 )
 from ppcrl.core.rng import normal
-from ppcrl.core.step import control, learn, log_sample, measure, packet_velocity, plant_step
+from ppcrl.core.step import (
+    control,
+    draws,
+    learn,
+    log_sample,
+    measure,
+    packet_velocity,
+    plant_step,
+)
 
 #: lanes per tile (a compile-time constant: it is what makes row distances known)
 T = 64
@@ -90,10 +98,17 @@ def advance_tiles(
     for the largest group by `ppcrl.core.variants.scratch` (allocated in Python).
     """
     _, _, _, _, _, _, _, agents_all, lfirst, lcount, live, _ = scratch
-    P, _, _, RIP, _, _, _ = params
+    P, IP, _, RIP, _, _, _ = params
     _, _, _, _, _, _, _, ALIVE, _, _, _, _, _ = state
     ACC_, RACC = acc
-    cfg = (n, dt, steady_from, log_every, sep_every)
+    # whether any agent draws a drift or a noise: the fault pre-step skips the draws if not
+    drift = noise = False
+    if FAULTS:
+        for i in range(P.shape[1]):
+            if IP[L.MEAS_ON, i] == 1:
+                drift = drift or P[L.DRIFT_SD, i] > 0.0
+                noise = noise or P[L.NOISE_SD, i] > 0.0
+    cfg = (n, dt, steady_from, log_every, sep_every, drift, noise)
     for g in range(groups.shape[0] - 1):
         g0 = groups[g]
         g1 = groups[g + 1]
@@ -138,7 +153,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
     lanes lfirst[r]…, lcount[r] each; live[r]: not diverged); stops after a step at which a
     run turned non-finite. Returns the next step to do. cfg: (n, dt, steady_from,
     log_every, sep_every) as `advance_tiles` takes them."""
-    n, dt, steady_from, log_every, sep_every = cfg
+    n, dt, steady_from, log_every, sep_every, drift, noise = cfg
     (
         whole,
         rbuf_all,
@@ -270,6 +285,8 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
             b0 = tl * nrow * T
             nl = min(T, m - tl * T)
             if FAULTS:
+                if drift or noise:
+                    _draws_at(F, buf, b0, k, drift, noise)
                 _measure_at(F, buf, b0, nl, agents, tl * T, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
                 _packet_velocity_at(F, buf, b0)
             _pad_at(F, buf, b0, nl)
@@ -464,6 +481,13 @@ def _measure(buf, b, nl, agents, o, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
         measure(buf, b + l, T, i, IP[L.RUN, i], k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
 
 
+def _draws(buf, b, k, drift, noise):
+    """Step phase 1, the draws (faults), on every lane."""
+    tb = buf[b : b + (NODES + NB * NN) * T]
+    for l in range(T):
+        draws(tb, l, T, k, drift, noise)
+
+
 def _packet_velocity(buf, b):
     """Step phase 1, vectorized part (faults), on every lane: the packet's velocity."""
     tb = buf[b : b + (NODES + NB * NN) * T]
@@ -597,6 +621,6 @@ def _unbound(*args: Any) -> Any:
 
 
 _control_at = _integrate_at = _measure_at = _pad_at = _leader_velocity_at = _unbound
-_packet_velocity_at = _unbound
+_packet_velocity_at = _draws_at = _unbound
 _leader_step_at = _separation_at = _finite_at = _gather_at = _scatter_at = _log_at = _unbound
 _near_min2_at = _segment_at = _unbound

@@ -70,6 +70,7 @@ _LANE_LOOPS = (
     ("_integrate", (_A, _I, _F), _N),
     ("_measure", (_A, _I, _I, _IA, _I, _I, _F, _F, _P2, _I2, _P2, _P2, _P3, _P3, _P2), _N),
     ("_packet_velocity", (_A, _I), _N),
+    ("_draws", (_A, _I, _I, _B, _B), _N),
     ("_pad", (_A, _I, _I), _N),
     ("_leader_velocity", (_A, _I), _N),
     ("_leader_step", (_A, _I, _F), _N),
@@ -90,7 +91,7 @@ _PARAMS = nbt.NamedTuple((_P2, _I2, _P2, _I2, _P3, _C2, _A), Params)
 _STATE = nbt.NamedTuple((_P2, _P3, _P3, _A, _P2, _P2, _P2, _A, _P3, _P2, _P2, _P3, _P2), State)
 _ACC = nbt.NamedUniTuple(_P2, 2, Acc)
 _SCRATCH = nbt.Tuple((_A, _A, _IA, _IA, _BA, _A, _IA, _IA, _IA, _IA, _BA, _NEAR))
-_CFG = nbt.Tuple((_I, _F, _I, _I, _I))
+_CFG = nbt.Tuple((_I, _F, _I, _I, _I, _B, _B))
 _ADDRESSES = nbt.UniTuple(_I, len(_LANE_LOOPS) + 1)
 #: what the kernel calls by address, with the argument and return types it calls them
 #: with: the lane loops and the per-segment loop `_segment` (compiled apart, so that the
@@ -144,6 +145,7 @@ ORDER = (
     "_leader_velocity",
     "_separation",
     "_packet_velocity",
+    "_draws",
     "_pad",
     "_finite",
 )
@@ -220,7 +222,7 @@ class Variant:
         self.lanes = {
             name: _lanes(copy(name))
             for name, _, _ in BY_ADDRESS
-            if faults or name not in ("_measure", "_packet_velocity")
+            if faults or name not in ("_measure", "_packet_velocity", "_draws")
         }
         self.order = tuple(name for name in ORDER if name in self.lanes)
         self.key = (nodes, lanes, faults, literal)
