@@ -97,18 +97,11 @@ def advance_tiles(
     them through these instead of linking their code in. scratch: the work arrays, sized
     for the largest group by `ppcrl.core.variants.scratch` (allocated in Python).
     """
-    _, _, _, _, _, _, _, agents_all, lfirst, lcount, live, _ = scratch
-    P, IP, _, RIP, _, _, _ = params
+    _, _, _, _, _, _, _, agents_all, lfirst, lcount, live, _, _ = scratch
+    P, _, _, RIP, _, _, _ = params
     _, _, _, _, _, _, _, ALIVE, _, _, _, _, _ = state
     ACC_, RACC = acc
-    # whether any agent draws a drift or a noise: the fault pre-step skips the draws if not
-    drift = noise = False
-    if FAULTS:
-        for i in range(P.shape[1]):
-            if IP[L.MEAS_ON, i] == 1:
-                drift = drift or P[L.DRIFT_SD, i] > 0.0
-                noise = noise or P[L.NOISE_SD, i] > 0.0
-    cfg = (n, dt, steady_from, log_every, sep_every, drift, noise)
+    cfg = (n, dt, steady_from, log_every, sep_every)
     for g in range(groups.shape[0] - 1):
         g0 = groups[g]
         g1 = groups[g + 1]
@@ -153,7 +146,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
     lanes lfirst[r]…, lcount[r] each; live[r]: not diverged); stops after a step at which a
     run turned non-finite. Returns the next step to do. cfg: (n, dt, steady_from,
     log_every, sep_every) as `advance_tiles` takes them."""
-    n, dt, steady_from, log_every, sep_every, drift, noise = cfg
+    n, dt, steady_from, log_every, sep_every = cfg
     (
         whole,
         rbuf_all,
@@ -167,6 +160,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
         lcount,
         live,
         near,
+        tile_draws,
     ) = scratch
     nrow = NODES + NB * NN
     P, IP, RP, RIP, SEG, centres, widths = params
@@ -224,6 +218,16 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
     sepm[:] = math.inf
     _, _, _, _, _, _, near_valid = near
     near_valid[:nr] = False  # the lanes changed: every near-pair list is built anew
+    if FAULTS:  # which draws each tile's agents need (1: drift, 2: noise; 0: none)
+        for tl in range(ntile):
+            need = 0
+            for li in range(tl * T, min(m, tl * T + T)):
+                i = agents[li]
+                if IP[L.MEAS_ON, i] == 1:
+                    need |= (1 if P[L.DRIFT_SD, i] > 0.0 else 0) | (
+                        2 if P[L.NOISE_SD, i] > 0.0 else 0
+                    )
+            tile_draws[tl] = need
     k_next = k1
     for k in range(k0, k1):
         t = k * dt
@@ -285,8 +289,8 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
             b0 = tl * nrow * T
             nl = min(T, m - tl * T)
             if FAULTS:
-                if drift or noise:
-                    _draws_at(F, buf, b0, k, drift, noise)
+                if tile_draws[tl] != 0:
+                    _draws_at(F, buf, b0, k, tile_draws[tl] & 1 != 0, tile_draws[tl] & 2 != 0)
                 _measure_at(F, buf, b0, nl, agents, tl * T, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
                 _packet_velocity_at(F, buf, b0)
             _pad_at(F, buf, b0, nl)

@@ -90,8 +90,8 @@ _BA = nbt.Array(nbt.boolean, 1, "C")
 _PARAMS = nbt.NamedTuple((_P2, _I2, _P2, _I2, _P3, _C2, _A), Params)
 _STATE = nbt.NamedTuple((_P2, _P3, _P3, _A, _P2, _P2, _P2, _A, _P3, _P2, _P2, _P3, _P2), State)
 _ACC = nbt.NamedUniTuple(_P2, 2, Acc)
-_SCRATCH = nbt.Tuple((_A, _A, _IA, _IA, _BA, _A, _IA, _IA, _IA, _IA, _BA, _NEAR))
-_CFG = nbt.Tuple((_I, _F, _I, _I, _I, _B, _B))
+_SCRATCH = nbt.Tuple((_A, _A, _IA, _IA, _BA, _A, _IA, _IA, _IA, _IA, _BA, _NEAR, _IA))
+_CFG = nbt.Tuple((_I, _F, _I, _I, _I))
 _ADDRESSES = nbt.UniTuple(_I, len(_LANE_LOOPS) + 1)
 #: what the kernel calls by address, with the argument and return types it calls them
 #: with: the lane loops and the per-segment loop `_segment` (compiled apart, so that the
@@ -293,6 +293,7 @@ def scratch(key: tuple[int, int, bool, bool], RIP: np.ndarray, groups: np.ndarra
             np.empty(runs, dtype=np.int64),
             np.zeros(runs, dtype=np.bool_),
         ),
+        np.empty(tiles, dtype=np.int64),  # per tile: which draws its agents need
     )
 
 

@@ -41,24 +41,30 @@ class Batch:
         return len(self.runs)
 
 
-def run_has_faults(r: Resolved) -> bool:
-    """Whether the run has a sensor, link, disturbance or gust fault: what sets the flags and
-    rows `has_faults` reads (`_fill_agent_params`, `_run_params`; tests/test_tiles.py checks
+def fault_signature(r: Resolved) -> tuple[bool, ...]:
+    """Which fault models the run has on: noise, bias, drift, sensor delay, link delay,
+    extrapolation, packet loss, l(t), gusts, turbulence — what sets the flags and rows
+    `has_faults` reads (`_fill_agent_params`, `_run_params`; tests/test_tiles.py checks
     that the two agree)."""
     sc = r.scenario
     sen, link, wind = sc.sensors, sc.link, sc.wind
-    return bool(
-        sen.noise_sigma_m > 0
-        or any(sen.bias_m)
-        or sen.drift_sigma_m > 0
-        or sen.delay_s > 0
-        or round(link.delay_s / r.dt) > 0
-        or link.extrapolate
-        or link.loss_probability > 0
-        or np.any(r.dist != 0.0)
-        or any(a != 0.0 for a in wind.gust_amplitude)
-        or (any(wind.turbulence_sigma) and wind.turbulence_tau_s > 0)
+    return (
+        sen.noise_sigma_m > 0,
+        any(sen.bias_m),
+        sen.drift_sigma_m > 0,
+        sen.delay_s > 0,
+        round(link.delay_s / r.dt) > 0,
+        link.extrapolate,
+        link.loss_probability > 0,
+        bool(np.any(r.dist != 0.0)),
+        any(a != 0.0 for a in wind.gust_amplitude),
+        bool(any(wind.turbulence_sigma) and wind.turbulence_tau_s > 0),
     )
+
+
+def run_has_faults(r: Resolved) -> bool:
+    """Whether the run has a sensor, link, disturbance or gust fault (`fault_signature`)."""
+    return any(fault_signature(r))
 
 
 def has_faults(batch: "Batch") -> bool:

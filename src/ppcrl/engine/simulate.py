@@ -4,7 +4,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from ppcrl.core import layout as L
-from ppcrl.engine.batch import build_batch, structure_key
+from ppcrl.engine.batch import build_batch, fault_signature, structure_key
 from ppcrl.engine.driver import run_batch
 from ppcrl.engine.setup import Resolved, resolve
 from ppcrl.metrics import run_metrics
@@ -56,6 +56,9 @@ def simulate_runs(
         groups.setdefault(structure_key(r), []).append(idx)
     results: list[Result | None] = [None] * len(runs)
     for idxs in groups.values():
+        # runs with the same fault models next to each other: the fault pre-step's branches
+        # then go the same way lane after lane (results do not depend on the order)
+        idxs.sort(key=lambda i: fault_signature(runs[i]))
         batch = build_batch([runs[i] for i in idxs])
         if plant is None:
             raw = run_batch(batch, log_every=log_every, parallel=parallel, progress=progress)
