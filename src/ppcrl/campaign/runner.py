@@ -1,7 +1,9 @@
 """Run a campaign on Dask, chunk by chunk, resumable.
 
-Chunks are submitted to an in-process ``LocalCluster`` (worker processes, one thread each)
-or to an existing scheduler (``--scheduler ADDRESS``; its workers need ppcrl installed).
+Chunks are submitted to an in-process ``LocalCluster`` (worker threads in this process, one
+per worker: the compiled engine releases the GIL, and ppcrl and its compiled variants are
+loaded once instead of once per worker process — ≈ 1 s less of a campaign's time here) or
+to an existing scheduler (``--scheduler ADDRESS``; its workers need ppcrl installed).
 Workers return rows; this process writes each finished chunk atomically, so a campaign
 killed at any moment and resumed with ``resume=True`` redoes no finished chunk, loses
 none and ends with the same results as an uninterrupted one.
@@ -79,7 +81,7 @@ def _client(scheduler: str | None, workers: int | None):
     cluster = LocalCluster(
         n_workers=n,
         threads_per_worker=1,
-        processes=True,
+        processes=False,
         dashboard_address=None,
         silence_logs=logging.ERROR,
     )
