@@ -184,7 +184,7 @@ def test_writer_rejects_bad_inputs(tmp_path, flight, change, message):
     for key, value in change.items():
         if isinstance(value, str) and value == "nan":
             arr = np.array(f[key], dtype=float)
-            arr[3, 1, ...] = np.nan
+            arr[(3, 1, 0)[: arr.ndim]] = np.nan  # one value: not a whole absent object
             value = arr
         elif isinstance(value, str) and value == "decreasing":
             value = f["t"].copy()
@@ -288,3 +288,18 @@ def test_reader_error_is_value_error_with_line():
     with pytest.raises(ValueError) as info:
         parse_acmi(_replace("#1", "#0.4"))
     assert isinstance(info.value, AcmiFormatError) and info.value.line == 13
+
+
+def test_an_absent_object_is_removed_when_it_disappears(tmp_path, flight):
+    f = dict(flight)
+    pos = np.array(f["positions"], dtype=float)
+    angles = {k: np.array(f[k], dtype=float) for k in ("psi", "theta", "roll")}
+    pos[100:, 2] = np.nan  # object 3 (ACMI id 3) lost at the 101st instant
+    for a in angles.values():
+        a[100:, 2] = np.nan
+    acmi = read_acmi(_write(tmp_path / "lost.acmi", {**f, "positions": pos, **angles}))
+    track = acmi.objects[3]
+    assert track.removed_t == pytest.approx(f["t"][100])
+    assert len(track.samples) == 100 and len(acmi.objects[2].samples) == len(f["t"])
+    local = to_local(acmi, LAT0, LON0, ALT0)
+    assert np.abs(local[3][1] - pos[:100, 2]).max() < 0.05

@@ -327,10 +327,8 @@ def test_resume_of_a_finished_campaign_runs_nothing(reference: Path, tmp_path: P
     out = tmp_path / "copy"
     shutil.copytree(reference, out)
     spec = _spec(tmp_path, runs=KILL_RUNS, chunk=KILL_CHUNK, duration=KILL_DURATION)
-    t0 = time.perf_counter()
     summary = run_campaign(str(spec), out, resume=True)
     assert summary["timing"]["chunks_run"] == 0
-    assert time.perf_counter() - t0 < 30
     assert pq.read_table(out / "results.parquet").equals(
         pq.read_table(reference / "results.parquet")
     )

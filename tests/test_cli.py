@@ -3,10 +3,12 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from ppcrl.acmi import read_acmi
 from ppcrl.cli import app
 
 runner = CliRunner()
@@ -186,3 +188,48 @@ def test_scenario_list_show_validate(tmp_path: Path) -> None:
     path.write_text(show.output.replace("k_c = 0.8", "k_c = 0.3"))
     res = runner.invoke(app, ["validate", str(path)])
     assert res.exit_code == 2 and res.output.startswith("error: controller: gain condition")
+
+
+ALL_OUTPUTS = {
+    "metrics.json",
+    "scenario.toml",
+    "timeseries.parquet",
+    "flight.acmi",
+    "trajectories_3d.html",
+    "figures/trajectories_3d.png",
+    "figures/fig3_position_errors.png",
+}
+
+
+def _written(out: Path) -> set[str]:
+    return {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}
+
+
+def test_diverged_run_with_every_output_exits_3_and_keeps_them(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    res = runner.invoke(
+        app,
+        [
+            *("run", "paper", "--out", str(out), "--controller", "no-ppc"),
+            *("--set", "autopilot.eta=[300.0,300.0,300.0]", "--set", "sim.duration=3"),
+        ],
+    )
+    assert res.exit_code == 3, res.output
+    assert _written(out) >= ALL_OUTPUTS
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["diverged"] is True
+    acmi = read_acmi(out / "flight.acmi")
+    assert 0 < acmi.frame_times[-1] < m["diverged_time_s"]
+    table = pd.read_parquet(out / "timeseries.parquet")
+    assert np.isfinite(table.drop(columns=["t", "uav"]).to_numpy()).all()
+
+
+def test_lost_follower_with_every_output(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    res = _run(
+        *("run", "paper", "--out", str(out), "--set", "sim.duration=2"),
+        *("--set", "faults.loss=[{uav=1, time_s=1.0}]"),
+    )
+    assert res.exit_code == 0, res.output
+    assert _written(out) >= ALL_OUTPUTS
+    assert read_acmi(out / "flight.acmi").objects[3].removed_t == pytest.approx(1.0, abs=0.06)

@@ -43,7 +43,7 @@ def _grid(n: int, title: str, height: float = 2.4) -> tuple[Figure, list]:
 
 def fig3_position_errors(res: "Result", path: Path) -> str:
     """Fig. 3: ω on x, y, z for each UAV inside ±ζ (dashed)."""
-    t, keep = res.t, res.valid
+    t, keep = res.t, res.finite
     fig, axes = _grid(3, f"Position errors and funnels ({res.resolved.kind})")
     for ax, axis in zip(axes, "xyz", strict=True):
         w, z = res.series(f"omega_{axis}"), res.series(f"zeta_{axis}")
@@ -57,7 +57,7 @@ def fig3_position_errors(res: "Result", path: Path) -> str:
 
 def fig4_attitude_errors(res: "Result", path: Path) -> str:
     """Fig. 4: speed, course and pitch errors relative to the leader."""
-    t, keep = res.t, res.valid
+    t, keep = res.t, res.finite
     att = res.attitude_errors()
     fig, axes = _grid(3, "Speed, course and pitch errors relative to the leader")
     rows = (
@@ -74,7 +74,7 @@ def fig4_attitude_errors(res: "Result", path: Path) -> str:
 
 def fig5_weights(res: "Result", path: Path) -> str:
     """Fig. 5: actor and critic weights (per node, mean over the three outputs)."""
-    t, keep = res.t, res.valid
+    t, keep = res.t, res.finite
     fig, axes = _grid(2, "Actor (a) and critic (b) weights", height=3.0)
     for ax, pre, name in ((axes[0], "wa", "actor"), (axes[1], "wc", "critic")):
         for i in _uavs(res.resolved.count)[:4]:
@@ -96,7 +96,7 @@ def fig5_weights(res: "Result", path: Path) -> str:
 def _per_uav(
     res: "Result", name: str, label: str, title: str, path: Path, log: bool = False
 ) -> str:
-    t, keep = res.t, res.valid
+    t, keep = res.t, res.finite
     y = res.series(name)
     idx = _uavs(y.shape[1])[:4]
     fig, axes = _grid(len(idx), title, height=2.0)

@@ -58,7 +58,7 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
     """Tacview recording of the leader and followers at about rate_hz frames per second."""
     from ppcrl.acmi import AcmiEvent, AcmiObject, roll_from_turn, write_acmi
 
-    keep = np.flatnonzero(res.valid)
+    keep = np.flatnonzero(res.drawable())
     t_all = res.t
     step = max(1, round(1.0 / (rate_hz * res.dt * res.log_every)))
     idx = keep[::step]
@@ -73,8 +73,11 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
     theta = np.concatenate([res.leader("theta")[:, None], res.series("theta")], axis=1)
     speed = np.concatenate([res.leader("v")[:, None], res.series("v")], axis=1)
     psi_dot = np.gradient(psi[keep], t_all[keep], axis=0) if len(keep) > 1 else 0 * psi[keep]
-    roll = np.zeros_like(psi)
-    roll[keep] = roll_from_turn(speed[keep], psi_dot)
+    roll = np.full_like(psi, np.nan)
+    with np.errstate(invalid="ignore"):
+        roll[keep] = roll_from_turn(speed[keep], psi_dot)
+    flying = np.isfinite(pos[..., 0])
+    roll[flying & ~np.isfinite(roll)] = 0.0  # next to a loss the course rate is one-sided
     objects = [
         AcmiObject(name="Virtual leader", color="Red", group="ppcrl", slot=0, callsign="Lead")
     ]
@@ -128,7 +131,7 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
 def write_views(res: Result, out: Path) -> None:
     from ppcrl.views3d import plot_trajectories_png, write_trajectories_html
 
-    keep = res.valid
+    keep = res.drawable()
     lead = np.column_stack([res.leader(c) for c in ("x", "y", "z")])
     pos = np.concatenate(
         [lead[:, None, :], np.stack([res.series(c) for c in ("x", "y", "z")], axis=-1)], axis=1
@@ -200,7 +203,7 @@ def run_to_dir(
     try:
         write_metrics(tmp / "metrics.json", res.metrics)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
-        if res.log is not None and res.valid.any():
+        if res.log is not None and res.finite.any():
             res.to_pandas().to_parquet(tmp / "timeseries.parquet", index=False)
             if opts.figures:
                 res.plot(str(tmp / "figures"))

@@ -63,6 +63,56 @@ class Result:
             return np.zeros(0, dtype=bool)
         return np.isfinite(self.log[:, 0, :]).any(axis=1)
 
+    @property
+    def finite(self) -> np.ndarray:
+        """(T,) the samples up to the last one whose every written value is finite.
+
+        A follower's columns are NaN where it is not flying (lost); any other NaN or inf, in
+        a follower's or the leader's values, ends the prefix (the samples a diverging run
+        logged before it stopped). Every writer (time series, figures, views, ACMI) uses it.
+        """
+        if "finite" not in self._cache:
+            self._cache["finite"] = self._finite_prefix()
+        return self._cache["finite"]
+
+    def drawable(self, max_distance_m: float = 1e7) -> np.ndarray:
+        """(T,) the `finite` prefix cut where a pitch leaves [-π/2, π/2] or a position lies
+        farther than `max_distance_m` from the origin (Tacview and the 3-D views cannot show
+        it; only a diverging run gets there)."""
+        ok = self.finite.copy()
+        if not ok.any():
+            return ok
+        pos = np.stack([self.series(c) for c in ("x", "y", "z")], axis=-1)
+        lead = np.column_stack([self.leader(c) for c in ("x", "y", "z")])
+        with np.errstate(invalid="ignore"):
+            far = (np.abs(pos) > max_distance_m).any(axis=2).any(axis=1)
+            far |= (np.abs(lead) > max_distance_m).any(axis=1)
+            steep = (np.abs(self.series("theta")) > np.pi / 2).any(axis=1)
+            steep |= np.abs(self.leader("theta")) > np.pi / 2
+        bad = np.flatnonzero(far | steep)
+        if bad.size:
+            ok[bad[0] :] = False
+        return ok
+
+    def _finite_prefix(self) -> np.ndarray:
+        if self.log is None or self.leader_log is None:
+            return np.zeros(0, dtype=bool)
+        n = self.log.shape[0]
+        good = np.ones(n, dtype=bool)
+        chunk = max(1, 2**22 // max(1, self.log[0].size))  # bounded temporaries
+        for k in range(0, n, chunk):
+            part = self.log[k : k + chunk]
+            written = ~np.isnan(part).all(axis=1)  # (c, M): the follower flew then
+            broken = (~np.isfinite(part) & written[:, None, :]).any(axis=(1, 2))
+            bad = np.flatnonzero(broken | ~written.any(axis=1))
+            if bad.size:
+                good[k + bad[0] :] = False
+                break
+        lead_bad = np.flatnonzero(~np.isfinite(self.leader_log).all(axis=1))
+        if lead_bad.size:
+            good[lead_bad[0] :] = False
+        return good
+
     def series(self, name: str) -> np.ndarray:
         """(T, M) samples of one follower variable, e.g. 'omega_x', 'psi_hat', 'wa_3'."""
         if self.log is None:
@@ -89,7 +139,7 @@ class Result:
 
         if self.log is None or self.leader_log is None:
             raise ValueError("this result has no time series (run with log_every > 0)")
-        keep = self.valid
+        keep = self.finite
         log = self.log[keep]
         leader_log = self.leader_log
         t_n, _, m = log.shape

@@ -1,7 +1,9 @@
 """3-D views of formation trajectories: a static PNG (matplotlib) and an interactive HTML (plotly).
 
 Both take ``t`` (T,) seconds, ``positions`` (T, M, 3) local metres with columns north, east, up,
-and ``names`` (M strings); ``leader_index`` picks the leader (usually the virtual leader). Plots
+and ``names`` (M strings); ``leader_index`` picks the leader (usually the virtual leader). A
+follower that is not flying at a sample (lost) has NaN for all three coordinates there; the
+leader is always present and nothing may be infinite. Plots
 put east on x, north on y and up on z. Above ``max_uavs`` followers an evenly spaced subset is
 drawn and the title says so. Files are written atomically (temporary file, then ``os.replace``).
 """
@@ -71,7 +73,7 @@ def plot_trajectories_png(
     ax.plot(e, n, u, color="black", linewidth=2.8, label=f"{names[leader]} (leader)", zorder=4)
     _markers(ax, enu, leader, shown, colors, small=many)
     for k in _even_indices(tt.size, snapshots) if snapshots else []:
-        segs = [np.stack([enu[k, leader], enu[k, j]]) for j in shown]
+        segs = [np.stack([enu[k, leader], enu[k, j]]) for j in shown if _present(enu[k, j])]
         ax.add_collection3d(
             Line3DCollection(
                 segs, colors="0.35", linewidths=0.7 if not many else 0.3, linestyles="--", zorder=2
@@ -81,7 +83,7 @@ def plot_trajectories_png(
     ax.set_xlabel("East (m)")
     ax.set_ylabel("North (m)")
     ax.set_zlabel("Up (m)")
-    lo, hi = enu.min(axis=(0, 1)), enu.max(axis=(0, 1))
+    lo, hi = np.nanmin(enu, axis=(0, 1)), np.nanmax(enu, axis=(0, 1))
     pad = np.maximum(0.05 * (hi - lo), 1.0)
     ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
     ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
@@ -153,16 +155,16 @@ def write_trajectories_html(
     def moved(k: int) -> list[go.Scatter3d]:
         """Marker positions at sample ``k``; frames carry only these, styles stay."""
         return [
-            go.Scatter3d(x=enu[k, fol, 0], y=enu[k, fol, 1], z=enu[k, fol, 2]),
+            go.Scatter3d(x=_gaps(enu[k, fol, 0]), y=_gaps(enu[k, fol, 1]), z=_gaps(enu[k, fol, 2])),
             go.Scatter3d(x=enu[k, [leader], 0], y=enu[k, [leader], 1], z=enu[k, [leader], 2]),
         ]
 
     k0 = int(frames_at[0])
     traces += [
         go.Scatter3d(
-            x=enu[k0, fol, 0],
-            y=enu[k0, fol, 1],
-            z=enu[k0, fol, 2],
+            x=_gaps(enu[k0, fol, 0]),
+            y=_gaps(enu[k0, fol, 1]),
+            z=_gaps(enu[k0, fol, 2]),
             mode="markers",
             marker={"size": 4, "color": np.arange(fol.size), "colorscale": palette},
             text=[names[j] for j in fol],
@@ -201,7 +203,8 @@ def write_trajectories_html(
         "label": "Pause",
         "args": [[None], {"mode": "immediate", "frame": redraw}],
     }
-    span = np.maximum(np.ptp(enu[:, [leader, *shown]].reshape(-1, 3), axis=0), 1.0)
+    drawn = enu[:, [leader, *shown]].reshape(-1, 3)
+    span = np.maximum(np.nanmax(drawn, axis=0) - np.nanmin(drawn, axis=0), 1.0)
     ratio = span / span.max()
     ratio[2] = max(ratio[2], 0.25)  # keep a flat formation readable
     fig = go.Figure(data=traces, frames=frames)
@@ -242,10 +245,15 @@ def _prepare(
     m = pos.shape[1]
     if len(names) != m:
         raise ValueError(f"names must hold M={m} strings, got {len(names)}")
-    if not (np.all(np.isfinite(tt)) and np.all(np.isfinite(pos))):
-        raise ValueError("t and positions must be finite (found NaN or inf)")
+    if not np.all(np.isfinite(tt)):
+        raise ValueError("t must be finite (found NaN or inf)")
     if not 0 <= leader_index < m:
         raise ValueError(f"leader_index must be in [0, {m}), got {leader_index}")
+    absent = np.isnan(pos).all(axis=2)
+    if np.isinf(pos).any() or (np.isnan(pos).any(axis=2) & ~absent).any():
+        raise ValueError("positions must be finite, or NaN on all three axes where a UAV is absent")
+    if absent[:, leader_index].any() or absent.all(axis=0).any():
+        raise ValueError("the leader must be present at every sample and each UAV at one at least")
     if max_uavs < 1:
         raise ValueError(f"max_uavs must be at least 1, got {max_uavs}")
     followers = [j for j in range(m) if j != leader_index]
@@ -280,12 +288,24 @@ def _markers(
 ) -> None:
     """Start (circle) and end (triangle) markers; the leader's are black and drawn last."""
     size = 6.0 if small else 22.0
-    for row, marker in ((0, "o"), (-1, "^")):
+    present = ~np.isnan(enu[:, :, 0])
+    first = np.argmax(present, axis=0)
+    last = enu.shape[0] - 1 - np.argmax(present[::-1], axis=0)
+    for rows, marker in ((first, "o"), (last, "^")):
         if shown:
-            e, n, u = enu[row, shown].T
+            e, n, u = enu[rows[shown], shown].T
             ax.scatter(e, n, u, c=colors, marker=marker, s=size, depthshade=False, zorder=5)
-        e, n, u = enu[row, leader]
+        e, n, u = enu[rows[leader], leader]
         ax.scatter([e], [n], [u], c="black", marker=marker, s=40, depthshade=False, zorder=6)
+
+
+def _present(point: np.ndarray) -> bool:
+    return bool(np.isfinite(point).all())
+
+
+def _gaps(values: np.ndarray) -> list[float | None]:
+    """Values for plotly, NaN (an absent UAV) as None."""
+    return [None if np.isnan(v) else float(v) for v in values]
 
 
 def _legend_proxies(many: bool, snaps: bool, n_shown: int) -> list[Line2D]:

@@ -118,6 +118,8 @@ def write_acmi(
             single member ``<stem>.txt.acmi`` (``flight.zip.acmi`` -> ``flight.txt.acmi``).
         t: (T,) seconds since ``reference_time``, non-decreasing; frames are written to 0.01 s.
         positions: (T, M, 3) local metres, x = north, y = east, z = up above ``origin_alt_m``.
+            An object absent at an instant (a lost UAV) has NaN in its position and angles
+            there: it is removed (``-id``) when it disappears and re-declared if it returns.
         psi: (T, M) course, rad, clockwise from north (written as yaw in [0, 360) deg).
         theta: (T, M) pitch, rad, nose up positive, within [-pi/2, pi/2].
         roll: (T, M) roll, rad, right wing down positive (see :func:`roll_from_turn`).
@@ -148,10 +150,15 @@ def write_acmi(
     transforms = _transforms(pos, angles, origin_lat_deg, origin_lon_deg, origin_alt_m)
     ids = [acmi_id(k) for k in range(len(objects))]
     first = [_static_props(o) for o in objects]
+    present = ~np.isnan(pos[..., 0])
     for k in range(tt.size):
         lines.append(f"#{_fmt_time(float(tt[k]))}")
         for j, tr in enumerate(transforms[k]):
-            lines.append(f"{ids[j]},T={tr}{first[j] if k == 0 else ''}")
+            if present[k, j]:
+                new = k == 0 or not present[k - 1, j]
+                lines.append(f"{ids[j]},T={tr}{first[j] if new else ''}")
+            elif k > 0 and present[k - 1, j]:
+                lines.append(f"-{ids[j]}")
         lines.extend(frame_events.get(k, ()))
     data = ("\ufeff" + "\n".join(lines) + "\n").encode("utf-8")
     out = Path(path)
@@ -194,16 +201,26 @@ def _validate_arrays(
         if arr.shape != shape:
             raise ValueError(f"{name} must have shape (T, M) = {shape}, got {arr.shape}")
         named[name] = arr
+    absent = np.isnan(pos).all(axis=2)
     for name, arr in named.items():
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be finite (found NaN or inf)")
+        ok = np.isfinite(arr) if name == "t" else np.isfinite(arr) | _absent_like(absent, arr)
+        if not np.all(ok):
+            raise ValueError(
+                f"{name} must be finite (NaN only where a whole object is absent; found NaN or inf)"
+            )
     bad = np.flatnonzero(np.diff(tt) < 0)
     if bad.size:
         i = int(bad[0])
         raise ValueError(f"t must be non-decreasing (t[{i + 1}]={tt[i + 1]} < t[{i}]={tt[i]})")
-    if np.any(np.abs(named["theta"]) > np.pi / 2 + 1e-12):
+    if np.any(np.abs(np.nan_to_num(named["theta"])) > np.pi / 2 + 1e-12):
         raise ValueError("theta must lie within [-pi/2, pi/2] rad")
     return tt, pos, (named["roll"], named["theta"], named["psi"])
+
+
+def _absent_like(absent: np.ndarray, arr: np.ndarray) -> np.ndarray:
+    """(T, M) absence broadcast to `arr`'s shape, NaN required where the object is absent."""
+    mask = absent[..., None] if arr.ndim == 3 else absent
+    return np.broadcast_to(mask, arr.shape) & np.isnan(arr)
 
 
 def _validate_meta(
