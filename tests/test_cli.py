@@ -184,7 +184,7 @@ def test_scenario_list_show_validate(tmp_path: Path) -> None:
     assert show.exit_code == 0 and "[sensors]" in show.output and "k_c = 0.8" in show.output
     path = tmp_path / "s.toml"
     path.write_text(show.output)
-    assert "ok: paper (4 followers)" in _run("validate", str(path)).output
+    assert "ok: paper (4 followers, 6000 steps, about " in _run("validate", str(path)).output
     path.write_text(show.output.replace("k_c = 0.8", "k_c = 0.3"))
     res = runner.invoke(app, ["validate", str(path)])
     assert res.exit_code == 2 and res.output.startswith("error: controller: gain condition")

@@ -1,19 +1,50 @@
 """The `ppcrl` command line: thin typer commands that delegate to the library.
 
-Domain errors are mapped to exit codes here and nowhere else: ScenarioError (bad input)
-→ 2 with one line on stderr, a diverged run → 3.
+Domain errors are mapped to exit codes here and nowhere else: ScenarioError (bad input,
+options included) → 2 with one line on stderr, a diverged run → 3, a campaign that did
+not finish every chunk → 4. No user text is ever read as rich markup.
 """
 
+import signal
+import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
+import click
 import typer
 from rich.console import Console
+from typer.core import TyperGroup
 
 from ppcrl.core.kinds import KIND_HELP
-from ppcrl.errors import ScenarioError
+from ppcrl.errors import CampaignIncomplete, ScenarioError, printable
+
+EXIT_BAD_INPUT = 2
+EXIT_DIVERGED = 3
+EXIT_INCOMPLETE = 4
+
+
+class OneLineErrors(TyperGroup):
+    """Usage errors (a bad option value, an unknown option) as one line and exit 2."""
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs["standalone_mode"] = False
+        try:
+            rv = super().main(*args, **kwargs)
+        except click.exceptions.NoArgsIsHelpError as err:
+            click.echo(err.format_message())
+            sys.exit(EXIT_BAD_INPUT)
+        except click.ClickException as err:
+            err_console.print(f"error: {printable(err.format_message())}", markup=False)
+            sys.exit(EXIT_BAD_INPUT)
+        except click.exceptions.Abort:
+            sys.exit(130)
+        if isinstance(rv, int):  # typer.Exit(code) in non-standalone mode
+            sys.exit(rv)
+        return rv
+
 
 app = typer.Typer(
+    cls=OneLineErrors,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -22,16 +53,13 @@ app = typer.Typer(
 scenario_app = typer.Typer(no_args_is_help=True, help="List and show scenarios.")
 app.add_typer(scenario_app, name="scenario")
 
-EXIT_BAD_INPUT = 2
-EXIT_DIVERGED = 3
-
-console = Console()
+console = Console(highlight=False)
 err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
 
 def fail(err: ScenarioError) -> typer.Exit:
     """Print one line 'error: field: rule' on stderr and return the exit for bad input."""
-    err_console.print(f"error: {err}", markup=False)
+    err_console.print(f"error: {printable(str(err))}", markup=False)
     return typer.Exit(EXIT_BAD_INPUT)
 
 
@@ -68,21 +96,35 @@ def run(
     if metrics["diverged"]:
         err_console.print(
             f"error: run diverged (non-finite state) at t = "
-            f"{metrics['diverged_time_s']:.2f} s; metrics written to {out}"
+            f"{metrics['diverged_time_s']:.2f} s; outputs up to then written to "
+            f"{printable(str(out))}",
+            markup=False,
         )
         raise typer.Exit(EXIT_DIVERGED)
 
 
 @app.command()
-def validate(file: Annotated[str, typer.Argument(help="scenario TOML file or name")]) -> None:
-    """Validate a scenario; print 'ok' or one line naming the field and the rule."""
-    from ppcrl.scenario import load_scenario
+def validate(
+    file: Annotated[str, typer.Argument(help="scenario TOML file or name")],
+    controller: Annotated[str | None, typer.Option("--controller", help=KIND_HELP)] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+) -> None:
+    """Validate a scenario; print 'ok' or one line naming the field and the rule.
+
+    It runs every check `ppcrl run` makes before it starts (the memory pre-flight
+    included), so it says ok exactly when `run` would start."""
+    from ppcrl.engine.preflight import size
+    from ppcrl.output import prepare
 
     try:
-        sc = load_scenario(file)
+        sc, est = prepare(file, controller, set_ or [])
     except ScenarioError as err:
         raise fail(err) from None
-    console.print(f"ok: {sc.name} ({sc.followers.count()} followers)")
+    console.print(
+        f"ok: {sc.name} ({sc.followers.count()} followers, {est.steps} steps, about "
+        f"{size(est.bytes)})",
+        markup=False,
+    )
 
 
 @scenario_app.command("list")
@@ -144,18 +186,43 @@ def campaign(
     ] = None,
     workers: Annotated[int | None, typer.Option("--workers", min=1, help="local workers")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="keep finished chunks")] = False,
+    tls_ca: Annotated[
+        Path | None, typer.Option("--tls-ca", help="CA file: talk TLS to --scheduler")
+    ] = None,
+    tls_cert: Annotated[Path | None, typer.Option("--tls-cert", help="client certificate")] = None,
+    tls_key: Annotated[Path | None, typer.Option("--tls-key", help="client key")] = None,
 ) -> None:
-    """Run a Monte Carlo campaign on Dask, chunk by chunk, resumable."""
-    from ppcrl.campaign import run_campaign
+    """Run a Monte Carlo campaign on Dask, chunk by chunk, resumable.
 
+    Exits 4 when some chunk did not finish (the summary says "incomplete"); --resume
+    then runs only those."""
+    from ppcrl.campaign import run_campaign
+    from ppcrl.campaign.runner import Tls
+
+    tls = None if tls_ca is None and tls_cert is None else Tls(tls_ca, tls_cert, tls_key)
     try:
         run_campaign(
-            spec, out, scheduler=scheduler, workers=workers, resume=resume, console=console
+            spec,
+            out,
+            scheduler=scheduler,
+            workers=workers,
+            resume=resume,
+            console=console,
+            tls=tls,
         )
     except ScenarioError as err:
         raise fail(err) from None
+    except CampaignIncomplete as err:
+        err_console.print(f"error: campaign {err}; rerun with --resume", markup=False)
+        raise typer.Exit(EXIT_INCOMPLETE) from None
+
+
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM as SystemExit, so a run's clean-up (its temporary folder) happens."""
+    raise SystemExit(128 + signum)
 
 
 def main() -> None:
     """Console-script entry point."""
+    signal.signal(signal.SIGTERM, _terminate)
     app()

@@ -18,11 +18,14 @@ from rich.console import Console
 from rich.table import Table
 
 from ppcrl.core.layout import KINDS
+from ppcrl.engine import preflight
+from ppcrl.engine.preflight import Estimate
 from ppcrl.engine.simulate import simulate
 from ppcrl.errors import ScenarioError
 from ppcrl.result import Result
 from ppcrl.scenario import load_scenario, scenario_toml
 from ppcrl.scenario.load import Overrides
+from ppcrl.scenario.schema import Scenario
 
 
 @dataclass(frozen=True)
@@ -50,7 +53,20 @@ def _clean(obj: Any) -> Any:
     return obj
 
 
+#: above this many followers the per-UAV metrics go to per_uav.parquet, not metrics.json
+PER_UAV_JSON_MAX = 1000
+
+
 def write_metrics(path: Path, metrics: dict[str, Any]) -> None:
+    """metrics.json; for a formation above PER_UAV_JSON_MAX followers the per-UAV entries
+    go to per_uav.parquet beside it (metrics.json names it under "per_uav_file")."""
+    per = metrics.get("per_uav", [])
+    if len(per) > PER_UAV_JSON_MAX:
+        import pandas as pd
+
+        pd.DataFrame(per).to_parquet(path.with_name("per_uav.parquet"), index=False)
+        metrics = {k: v for k, v in metrics.items() if k != "per_uav"}
+        metrics["per_uav_file"] = "per_uav.parquet"
     path.write_text(json.dumps(_clean(metrics), indent=2, default=_json_default) + "\n")
 
 
@@ -60,7 +76,8 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
 
     keep = np.flatnonzero(res.drawable())
     t_all = res.t
-    step = max(1, round(1.0 / (rate_hz * res.dt * res.log_every)))
+    per_frame = 1.0 / (rate_hz * res.dt * res.log_every)  # samples per frame (may be inf)
+    step = max(1, round(min(per_frame, len(keep))))
     idx = keep[::step]
     if idx[-1] != keep[-1]:
         idx = np.append(idx, keep[-1])
@@ -169,12 +186,70 @@ def summary_table(res: Result) -> Table:
             f"{d['control_energy']:.2f}",
         )
 
-    for d in m["per_uav"][:20]:
+    for d in m.get("per_uav", [])[:20]:
         row(str(d["uav"]), d)
     row("all", m)
     sep = m["min_separation_m"]
     table.caption = f"min separation {sep:.2f} m" if sep is not None else None
     return table
+
+
+def prepare(
+    name_or_path: str,
+    controller: str | None = None,
+    overrides: Overrides = None,
+    options: RunOptions | None = None,
+) -> tuple[Scenario, Estimate]:
+    """Everything `ppcrl run` checks before it starts, writing nothing: the options, the
+    scenario (schema, funnel, resolution) and the memory pre-flight. `ppcrl validate` runs
+    exactly this, so it says ok when `run` would start."""
+    opts = options or RunOptions()
+    if controller is not None and controller not in KINDS:
+        raise ScenarioError("--controller", f"must be one of {', '.join(KINDS)}")
+    if not (math.isfinite(opts.acmi_rate_hz) and opts.acmi_rate_hz > 0):
+        raise ScenarioError("--acmi-rate", "must be > 0 and finite")
+    scenario = load_scenario(name_or_path, overrides)
+    return scenario, preflight.check(scenario, outputs=True)
+
+
+def reserve_out(out: Path) -> tuple[Path, list[Path]]:
+    """Check that `out` can be written and create its temporary sibling (and any missing
+    parent folders): (temporary dir, folders created). ScenarioError naming --out if not."""
+    out = Path(out)
+    if out.is_symlink() and not out.exists():
+        raise ScenarioError("--out", f"{out} is a dangling symbolic link")
+    if out.exists() and not out.is_dir():
+        raise ScenarioError("--out", f"{out} exists and is not a directory")
+    base = out.parent
+    missing: list[Path] = []
+    while not base.exists():
+        if base.is_symlink():
+            raise ScenarioError("--out", f"{base} is a dangling symbolic link")
+        missing.append(base)
+        base = base.parent
+    if not base.is_dir():
+        raise ScenarioError("--out", f"{base} is not a directory")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise ScenarioError("--out", f"{base} is not writable")
+    created: list[Path] = []
+    try:
+        for d in reversed(missing):
+            d.mkdir()
+            created.append(d)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as err:
+        _remove_created(created)
+        raise ScenarioError("--out", f"{out} cannot be written ({err.strerror or err})") from None
+    tmp.chmod(0o755)
+    return tmp, created
+
+
+def _remove_created(created: list[Path]) -> None:
+    for d in reversed(created):
+        try:
+            d.rmdir()
+        except OSError:
+            break
 
 
 def run_to_dir(
@@ -187,20 +262,22 @@ def run_to_dir(
 ) -> dict[str, Any]:
     """Load, simulate and write DIR (metrics.json, scenario.toml, time series, figures, ACMI).
 
-    Raises ScenarioError before anything is written; a diverged run is still written.
+    Raises ScenarioError before anything is written (input, memory, --out); a diverged run
+    is still written. Interrupted (an exception, Ctrl-C, SIGTERM through the CLI), it leaves
+    nothing of its own behind.
     """
     opts = options or RunOptions()
-    if controller is not None and controller not in KINDS:
-        raise ScenarioError("--controller", f"must be one of {', '.join(KINDS)}")
-    if not opts.acmi_rate_hz > 0:
-        raise ScenarioError("--acmi-rate", "must be > 0")
-    scenario = load_scenario(name_or_path, overrides)
-    res = simulate(scenario, controller)
+    scenario, est = prepare(name_or_path, controller, overrides, opts)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    tmp.chmod(0o755)
+    tmp, created = reserve_out(out)
     try:
+        if console is not None and est.seconds > 30:
+            console.print(
+                f"estimated: {est.steps * est.uavs:.3g} agent-steps, about "
+                f"{est.seconds / 60:.0f} min and {preflight.size(est.bytes)} of memory",
+                markup=False,
+            )
+        res = simulate(scenario, controller)
         write_metrics(tmp / "metrics.json", res.metrics)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
         if res.log is not None and res.finite.any():
@@ -220,8 +297,9 @@ def run_to_dir(
             os.replace(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_created(created)
         raise
     if console is not None:
         console.print(summary_table(res))
-        console.print(f"wrote {out}")
+        console.print(f"wrote {out}", markup=False, highlight=False)
     return res.metrics

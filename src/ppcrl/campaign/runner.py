@@ -1,20 +1,23 @@
 """Run a campaign on Dask, chunk by chunk, resumable.
 
-Chunks are submitted to an in-process ``LocalCluster`` (worker threads in this process, one
-per worker: the compiled engine releases the GIL, and ppcrl and its compiled variants are
-loaded once instead of once per worker process — ≈ 1 s less of a campaign's time here) or
-to an existing scheduler (``--scheduler ADDRESS``; its workers need ppcrl installed).
+Locally, chunks run on a pool of worker threads in this process (the compiled engine
+releases the GIL; ppcrl and its compiled variants load once; no socket is opened and no
+scratch folder made). ``--scheduler ADDRESS`` sends them to a running Dask scheduler
+instead (its workers need ppcrl installed). Dask moves tasks and results with pickle, so a
+scheduler must be trusted: on a shared network give it TLS (``tls``, Dask's ``Security``).
 Workers return rows; this process writes each finished chunk atomically, so a campaign
 killed at any moment and resumed with ``resume=True`` redoes no finished chunk, loses
-none and ends with the same results as an uninterrupted one.
+none and ends with the same results as an uninterrupted one. A campaign that ends with a
+chunk unfinished raises CampaignIncomplete after writing its (incomplete) summary.
 """
 
-import logging
 import os
 import platform
 import time
+from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import as_completed as threads_completed
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from rich.console import Console
 from rich.progress import (
@@ -33,9 +36,18 @@ from ppcrl.campaign import store
 from ppcrl.campaign.plan import Plan, prepare
 from ppcrl.campaign.spec import parse_spec, read_spec_text
 from ppcrl.campaign.worker import rows_table, run_chunk
-from ppcrl.errors import ScenarioError
+from ppcrl.errors import CampaignIncomplete, ScenarioError, printable
 
 CONNECT_TIMEOUT = "10s"
+SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+
+
+class Tls(NamedTuple):
+    """Files for a TLS connection to a Dask scheduler (distributed.security.Security)."""
+
+    ca_file: Path | None
+    cert: Path | None
+    key: Path | None
 
 
 class RateColumn(ProgressColumn):
@@ -65,36 +77,71 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
 
 
-def _client(scheduler: str | None, workers: int | None):
+def check_workers(workers: int | None) -> int:
+    """Local worker threads: 1 ≤ n ≤ this machine's CPUs (default: all of them)."""
+    cpus = os.cpu_count() or 1
+    if workers is None:
+        return cpus
+    if not 1 <= workers <= cpus:
+        raise ScenarioError("--workers", f"must be between 1 and {cpus} (this machine's CPUs)")
+    return workers
+
+
+def check_scheduler(address: str) -> None:
+    """A scheduler address: scheme://host:port with a scheme Dask speaks, or host:port."""
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    host, colon, port = rest.rpartition(":")
+    if scheme == "inproc":
+        return
+    if scheme not in SCHEMES or not colon or not host or not port.isdigit():
+        raise ScenarioError(
+            "--scheduler", f"must look like tcp://HOST:PORT or tls://HOST:PORT, not {address!r}"
+        )
+
+
+def _client(scheduler: str, tls: Tls | None) -> Any:
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
+        from distributed.security import Security
     except ImportError:  # pragma: no cover - the campaign extra is not installed
         raise ScenarioError(
             "campaign", "needs dask[distributed]: pip install 'ppcrl[campaign]'"
         ) from None
-    if scheduler is not None:
-        try:
-            return Client(scheduler, timeout=CONNECT_TIMEOUT), None
-        except (OSError, TimeoutError) as err:
-            raise ScenarioError("--scheduler", f"cannot reach {scheduler} ({err})") from None
-    n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=False,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
-    return Client(cluster), cluster
+    check_scheduler(scheduler)
+    security = None
+    if tls is not None:
+        for name, path in (("--tls-ca", tls.ca_file), ("--tls-cert", tls.cert)):
+            if path is None or not Path(path).is_file():
+                raise ScenarioError(name, "must name an existing file (TLS needs both)")
+        if tls.key is not None and not Path(tls.key).is_file():
+            raise ScenarioError("--tls-key", "must name an existing file")
+        security = Security(
+            tls_ca_file=str(tls.ca_file),
+            tls_client_cert=str(tls.cert),
+            tls_client_key=None if tls.key is None else str(tls.key),
+            require_encryption=True,
+        )
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT, security=security)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise ScenarioError("--scheduler", f"cannot reach {scheduler} ({err})") from None
 
 
 def _execute(
-    plan: Plan, out: Path, todo: list[int], expected: dict[int, int], client: Any, console: Console
-) -> list[str]:
-    """Submit the chunks, write each as it finishes; the errors of chunks that did not."""
-    from distributed import as_completed
+    plan: Plan,
+    out: Path,
+    todo: list[int],
+    expected: dict[int, int],
+    client: Any,
+    console: Console,
+) -> dict[int, str]:
+    """Submit the chunks, write each as it finishes; {chunk: error} of those that did not.
 
-    errors: list[str] = []
+    client: a ThreadPoolExecutor (local) or a distributed Client. A finished chunk's future
+    is dropped once its file is written, so the cluster releases its rows."""
+    errors: dict[int, str] = {}
     columns = [
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -108,19 +155,26 @@ def _execute(
     already = sum(n for c, n in expected.items() if c not in set(todo))
     with Progress(*columns, console=console) as progress:
         task = progress.add_task(plan.spec.name, total=plan.total, completed=already)
-        key = f"ppcrl-{plan.digest[:12]}"
-        futures = {
-            client.submit(_chunk_task, plan, c, pure=False, key=f"{key}-{c}"): c for c in todo
-        }
-        for fut in as_completed(futures):
-            c = futures[fut]
+        if isinstance(client, ThreadPoolExecutor):
+            futures = {client.submit(_chunk_task, plan, c): c for c in todo}
+            finished = threads_completed(list(futures))
+        else:
+            from distributed import as_completed
+
+            key = f"ppcrl-{plan.digest[:12]}"
+            futures = {
+                client.submit(_chunk_task, plan, c, pure=False, key=f"{key}-{c}"): c for c in todo
+            }
+            finished = as_completed(list(futures))
+        for fut in finished:
+            c = futures.pop(fut)
             try:
                 rows = fut.result()
             except Exception as err:  # the task itself failed (e.g. its worker died)
-                errors.append(f"chunk {c}: {type(err).__name__}: {err}")
+                errors[c] = f"{type(err).__name__}: {err}"
                 progress.advance(task, expected[c])
                 continue
-            store.write_table_atomic(store.chunk_path(out, c), rows_table(plan, rows))
+            store.write_chunk(out, plan, c, rows_table(plan, rows))
             progress.advance(task, len(rows))
     return errors
 
@@ -137,16 +191,19 @@ def run_campaign(
     workers: int | None = None,
     resume: bool = False,
     console: Console | None = None,
+    tls: Tls | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a campaign into DIR; return its summary dict.
 
     DIR/chunks/chunk-NNNNNN.parquet: one row per (run, controller) of each finished chunk;
     DIR/results.parquet: all of them in run order; DIR/summary.md, DIR/summary.json and
-    DIR/figures/*.png. Raises ScenarioError (one line) on a bad spec or directory.
+    DIR/figures/*.png. Raises ScenarioError (one line) on a bad spec, option or directory,
+    before anything is written; CampaignIncomplete when a chunk did not finish.
     """
-    console = console or Console()
+    console = console or Console(highlight=False)
     out = Path(out)
     plan = load_plan(spec)
+    n_local = check_workers(workers) if scheduler is None else 0
     s = plan.spec
     manifest = {
         "digest": plan.digest,
@@ -158,29 +215,33 @@ def run_campaign(
         "spec": s.model_dump(mode="json", by_alias=True),
         "base_scenario": plan.base,
     }
-    client, cluster = (None, None) if scheduler is None else _client(scheduler, workers)
+    client = None if scheduler is None else _client(scheduler, tls)
     try:  # an unreachable scheduler fails above, before DIR is touched
         store.open_directory(out, manifest, resume)
         expected = {c: plan.chunk_rows(c) for c in range(s.chunks)}
-        done = store.finished_chunks(out, expected)
+        done, redo = store.finished_chunks(out, plan, expected)
+        for c, why in sorted(redo.items()):
+            console.print(f"chunk {c}: {why}; running it again", markup=False)
         todo = [c for c in range(s.chunks) if c not in done]
         if done:
             console.print(f"resuming: {len(done)} of {s.chunks} chunks already finished")
         t0 = time.perf_counter()
-        errors: list[str] = []
-        n_workers = 0
+        errors: dict[int, str] = {}
+        n_workers = n_local
         if todo:
             if client is None:
-                client, cluster = _client(None, workers)
-            n_workers = len(client.scheduler_info().get("workers", {}))
+                client = ThreadPoolExecutor(max_workers=n_local, thread_name_prefix="ppcrl")
+            else:
+                n_workers = len(client.scheduler_info().get("workers", {}))
             errors = _execute(plan, out, todo, expected, client, console)
     finally:
-        if client is not None:
+        if isinstance(client, ThreadPoolExecutor):
+            client.shutdown(wait=True, cancel_futures=True)
+        elif client is not None:
             client.close()
-        if cluster is not None:
-            cluster.close()
     elapsed = time.perf_counter() - t0
-    table = store.combine(out, s.chunks)
+    finished = sorted(done | (set(todo) - set(errors)))
+    table = store.combine(out, finished)
     df = table.to_pandas()
     from ppcrl.campaign.summary import write_summary
 
@@ -191,9 +252,15 @@ def run_campaign(
         "chunks_resumed": len(done),
         "machine": machine(),
     }
+    timing["chunks_finished"] = len(finished)
     summary = write_summary(plan, df, out, timing)
     bad = int((df["status"] != "ok").sum()) if len(df) else 0
-    console.print(f"{len(df)} runs in {elapsed:.1f} s ({bad} failed) → {out}/summary.md")
-    for e in errors:
-        console.print(f"[red]not finished[/red] {e}; rerun with --resume", markup=True)
+    console.print(
+        f"{len(df)} runs in {elapsed:.1f} s ({bad} failed) → {out}/summary.md",
+        markup=False,
+    )
+    for c, e in sorted(errors.items()):
+        console.print(f"not finished: chunk {c}: {printable(e)}", markup=False)
+    if len(finished) < s.chunks:
+        raise CampaignIncomplete(len(finished), s.chunks, summary)
     return summary

@@ -29,7 +29,6 @@ Errors are one line, 'field: rule', like the scenario loader's.
 """
 
 import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -38,7 +37,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ppcrl.core.kinds import ControllerKind
 from ppcrl.errors import ScenarioError
-from ppcrl.scenario.load import format_validation_error
+from ppcrl.scenario.load import format_validation_error, read_text_file, read_toml
+from ppcrl.scenario.schema import Text
 
 Distribution = Literal["uniform", "loguniform", "normal", "integers", "choice"]
 Design = Literal["product", "one-at-a-time"]
@@ -57,14 +57,17 @@ MAX_SETTINGS = 100_000
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    # strict types and finite numbers, as in the scenario schema
+    model_config = ConfigDict(
+        extra="forbid", populate_by_name=True, strict=True, allow_inf_nan=False
+    )
 
 
 class Vary(Strict):
     """One varied field: a grid (``values``) or a seeded random draw (``distribution``)."""
 
-    field: str = Field(min_length=1, description="dotted scenario path, e.g. link.delay_s")
-    label: str | None = Field(None, description="short name for tables and figures")
+    field: Text = Field(min_length=1, description="dotted scenario path, e.g. link.delay_s")
+    label: Text | None = Field(None, description="short name for tables and figures")
     values: list[Value] | None = Field(None, min_length=1, description="grid values")
     distribution: Distribution | None = None
     low: float | None = None
@@ -118,15 +121,15 @@ class Vary(Strict):
 
 
 class CampaignSpec(Strict):
-    name: str = Field(min_length=1)
-    description: str = ""
-    scenario: str = Field(min_length=1, description="base scenario: built-in name or file")
+    name: Text = Field(min_length=1)
+    description: Text = ""
+    scenario: Text = Field(min_length=1, description="base scenario: built-in name or file")
     controllers: list[ControllerKind] = Field(min_length=1)
     runs: int = Field(ge=1, le=10_000_000, description="runs per controller")
     seed: int = Field(0, ge=0, lt=2**63)
     chunk_size: int = Field(32, ge=1, le=100_000, description="runs per chunk")
     design: Design = "product"
-    unset: list[str] = Field(default_factory=list, description="dotted paths to delete")
+    unset: list[Text] = Field(default_factory=list, description="dotted paths to delete")
     set_: dict[str, Any] = Field(
         default_factory=dict, alias="set", description="dotted path = value, applied to the base"
     )
@@ -196,15 +199,12 @@ def read_spec_text(name_or_path: str | Path) -> tuple[str, str, Path | None]:
     if not path.is_file():
         known = ", ".join(builtin_campaigns())
         raise ScenarioError("campaign", f"'{text}' is neither a built-in ({known}) nor a file")
-    return path.read_text(encoding="utf-8"), str(path), path.resolve().parent
+    return read_text_file(path, str(path)), str(path), path.resolve().parent
 
 
 def parse_spec(text: str, where: str = "campaign") -> CampaignSpec:
     """Validate campaign TOML text into a CampaignSpec (ScenarioError, one line)."""
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(where, f"not valid TOML ({err})") from None
+    raw = read_toml(text, where)
     if isinstance(raw.get("set"), dict):
         raw["set"] = _flatten(raw["set"])
     try:

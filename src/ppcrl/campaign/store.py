@@ -2,12 +2,21 @@
 
 Every file is written to a temporary name in the same directory, flushed and fsynced, then
 moved into place with ``os.replace`` (atomic), so a chunk file either exists complete or
-not at all, whenever the process dies.
+not at all, whenever the process dies. Each chunk file carries, in its Parquet metadata, a
+digest of (campaign digest, chunk index, rows): on resume a chunk is trusted only when the
+digest checks out, so a corrupt file, a chunk copied from another index or another
+campaign is run again. Only files ppcrl names (the manifest, chunks, results, summaries and
+their temporaries) are ever replaced or removed.
 """
 
+import hashlib
 import json
+import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ppcrl.campaign.plan import Plan
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -18,6 +27,12 @@ from ppcrl.errors import ScenarioError
 MANIFEST = "manifest.json"
 CHUNKS = "chunks"
 RESULTS = "results.parquet"
+DIGEST_KEY = b"ppcrl.chunk"
+#: the temporaries `ppcrl.atomic` makes for the files above (`.<name>.<8 hex>.tmp`)
+OUR_TEMPORARY = re.compile(
+    r"^\.(chunk-\d{6}\.parquet|manifest\.json|results\.parquet|summary\.(md|json))"
+    r"\.[0-9a-f]{8}\.tmp$"
+)
 
 
 def chunk_path(out: Path, chunk: int) -> Path:
@@ -37,26 +52,78 @@ def write_table_atomic(path: Path, table: pa.Table) -> None:
 
 
 def clean_temporaries(out: Path) -> None:
-    """Remove temporary files a killed process may have left (never a finished chunk)."""
+    """Remove the temporaries of ppcrl's own files a killed process may have left."""
     for folder in (out, out / CHUNKS):
         if folder.is_dir():
             for p in folder.glob(".*.tmp"):
-                p.unlink(missing_ok=True)
+                if OUR_TEMPORARY.match(p.name) and p.is_file():
+                    p.unlink(missing_ok=True)
 
 
-def finished_chunks(out: Path, expected_rows: dict[int, int]) -> set[int]:
-    """Chunks whose file exists with the expected number of rows."""
-    done = set()
+def _rows_digest(campaign: str, chunk: int, table: pa.Table) -> str:
+    """sha256 of the campaign's digest, the chunk index and the rows' values, column by
+    column (values, not bytes: the same rows read back from Parquet give the same digest)."""
+    h = hashlib.sha256(f"{campaign}:{chunk}:{table.num_rows}".encode())
+    for name in table.column_names:
+        values = table.column(name).to_pylist()
+        h.update(json.dumps([name, values]).encode())
+    return h.hexdigest()
+
+
+def write_chunk(out: Path, plan: "Plan", chunk: int, table: pa.Table) -> None:
+    """Write one finished chunk atomically, its digest in the file's metadata."""
+    meta = {
+        DIGEST_KEY: json.dumps(
+            {
+                "campaign": plan.digest,
+                "chunk": chunk,
+                "rows": _rows_digest(plan.digest, chunk, table),
+            }
+        ).encode()
+    }
+    write_table_atomic(chunk_path(out, chunk), table.replace_schema_metadata(meta))
+
+
+def _check_chunk(path: Path, campaign: str, chunk: int, rows: int) -> str | None:
+    """None if the file is this chunk of this campaign, complete; else why it is not."""
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as err:
+        return f"its file cannot be read ({type(err).__name__})"
+    raw = (table.schema.metadata or {}).get(DIGEST_KEY)
+    try:
+        meta = json.loads(raw) if raw else {}
+    except ValueError:
+        meta = {}
+    if meta.get("campaign") != campaign:
+        return "its file belongs to another campaign"
+    if meta.get("chunk") != chunk:
+        return f"its file holds chunk {meta.get('chunk')}"
+    if table.num_rows != rows or meta.get("rows") != _rows_digest(campaign, chunk, table):
+        return "its rows do not match their digest"
+    return None
+
+
+def finished_chunks(
+    out: Path, plan: "Plan", expected_rows: dict[int, int]
+) -> tuple[set[int], dict[int, str]]:
+    """(chunks whose file checks out, {chunk: why its file does not}).
+
+    A path that is there but not a file (a folder, say) is the user's: ScenarioError."""
+    done: set[int] = set()
+    redo: dict[int, str] = {}
     for chunk, rows in expected_rows.items():
         path = chunk_path(out, chunk)
+        if path.exists() and not path.is_file():
+            raise ScenarioError("--out", f"{path} is not a chunk file; move it away and resume")
         if not path.is_file():
             continue
-        try:
-            if pq.read_metadata(path).num_rows == rows:
-                done.add(chunk)
-        except (OSError, pa.ArrowException):
-            continue
-    return done
+        why = _check_chunk(path, plan.digest, chunk, rows)
+        if why is None:
+            done.add(chunk)
+        else:
+            redo[chunk] = why
+    return done, redo
 
 
 def open_directory(out: Path, manifest: dict[str, Any], resume: bool) -> None:
@@ -90,10 +157,10 @@ def open_directory(out: Path, manifest: dict[str, Any], resume: bool) -> None:
     write_text_atomic(path, json.dumps(manifest, indent=2, sort_keys=True, default=str))
 
 
-def combine(out: Path, chunks: int) -> pa.Table:
-    """Concatenate the chunk files in chunk order into DIR/results.parquet."""
+def combine(out: Path, chunks: list[int]) -> pa.Table:
+    """Concatenate the given (finished) chunks' files in chunk order into results.parquet."""
     tables = [
-        pq.read_table(chunk_path(out, c)) for c in range(chunks) if chunk_path(out, c).is_file()
+        pq.read_table(chunk_path(out, c)).replace_schema_metadata(None) for c in sorted(chunks)
     ]
     table = pa.concat_tables(tables) if tables else pa.table({})
     write_table_atomic(out / RESULTS, table)

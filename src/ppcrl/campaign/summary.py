@@ -184,6 +184,14 @@ HEADER = (
 
 def markdown(summary: dict[str, Any], figures: list[str], timing: dict[str, Any]) -> str:
     lines = [f"# Campaign `{summary['campaign']}`", ""]
+    if not summary.get("complete", True):
+        lines += [
+            f"**incomplete: {summary['chunks_finished']} of {summary['chunks']} chunks** "
+            f"({summary['rows']} of {summary['runs_per_controller'] * len(summary['controllers'])}"
+            " simulations); the tables below cover only the finished chunks. Rerun with "
+            "`--resume` to finish it.",
+            "",
+        ]
     if summary["description"]:
         lines += [summary["description"], ""]
     lines += [
@@ -353,6 +361,10 @@ def write_summary(
     figs = figures(plan, df, out)
     summary["figures"] = figs
     summary["timing"] = timing or {}
+    finished = (timing or {}).get("chunks_finished", plan.spec.chunks)
+    summary["complete"] = finished == plan.spec.chunks
+    summary["chunks_finished"] = finished
+    summary["chunks"] = plan.spec.chunks
     write_text_atomic(
         out / "summary.json", json.dumps(_clean(summary), indent=2, allow_nan=False) + "\n"
     )

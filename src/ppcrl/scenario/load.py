@@ -21,11 +21,38 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
 
-def _read_toml(text: str, where: str) -> dict[str, Any]:
+#: nesting deeper than this (tables and arrays) is more than any schema holds
+MAX_DEPTH = 16
+
+
+def _depth(obj: Any, limit: int = MAX_DEPTH) -> int:
+    """Nesting depth of TOML data, counting no further than `limit` + 1."""
+    if limit < 0 or not isinstance(obj, dict | list):
+        return 0
+    items = obj.values() if isinstance(obj, dict) else obj
+    return 1 + max((_depth(v, limit - 1) for v in items), default=0)
+
+
+def read_toml(text: str, where: str) -> dict[str, Any]:
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(where, f"not valid TOML ({err})") from None
+    except RecursionError:
+        raise ScenarioError(where, f"nested deeper than {MAX_DEPTH} levels") from None
+    if _depth(data) > MAX_DEPTH:
+        raise ScenarioError(where, f"nested deeper than {MAX_DEPTH} levels")
+    return data
+
+
+def read_text_file(path: Path, where: str) -> str:
+    """A file's text, read as UTF-8; ScenarioError naming `where` if it cannot be."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(where, f"is not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise ScenarioError(where, f"cannot be read ({err.strerror or err})") from None
 
 
 def raw_scenario(name_or_path: str | Path) -> dict[str, Any]:
@@ -33,20 +60,25 @@ def raw_scenario(name_or_path: str | Path) -> dict[str, Any]:
     text = str(name_or_path)
     if text in builtin_names():
         res = resources.files("ppcrl").joinpath("scenarios", f"{text}.toml")
-        return _read_toml(res.read_text(encoding="utf-8"), text)
+        return read_toml(res.read_text(encoding="utf-8"), text)
     path = Path(text)
     if not path.is_file():
         known = ", ".join(builtin_names())
         raise ScenarioError("scenario", f"'{text}' is neither a built-in ({known}) nor a file")
-    return _read_toml(path.read_text(encoding="utf-8"), str(path))
+    return read_toml(read_text_file(path, str(path)), str(path))
 
 
 def parse_value(text: str) -> Any:
     """An override value: a TOML literal (number, bool, array, quoted string) or a bare word."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ScenarioError("--set", f"value nested deeper than {MAX_DEPTH} levels") from None
+    if _depth(value) > MAX_DEPTH:
+        raise ScenarioError("--set", f"value nested deeper than {MAX_DEPTH} levels")
+    return value
 
 
 def _as_pairs(overrides: Overrides) -> list[tuple[str, Any]]:
@@ -108,13 +140,21 @@ def format_validation_error(
 ) -> ScenarioError:
     """The first pydantic error as 'dotted.field: rule' (one line); `top` for the root."""
     first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"]) or top
+    loc = ".".join(str(p) for p in first["loc"] if not _is_type_tag(p)) or top
     msg = first["msg"].removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
         msg = f"unknown key (not part of {schema})"
     elif first["type"] == "missing":
         msg = "is required"
     return ScenarioError(loc, msg)
+
+
+def _is_type_tag(part: object) -> bool:
+    """A union member's tag pydantic puts in an error's location ('constrained-float')."""
+    text = str(part)
+    return isinstance(part, str) and (
+        "-" in text or "[" in text or text in {"float", "int", "str", "bool", "list"}
+    )
 
 
 def validate(raw: Mapping[str, Any]) -> Scenario:

@@ -1,54 +1,87 @@
 """The scenario schema: every field, its unit, default and rule, declared once.
 
-Unknown keys are rejected everywhere (``extra="forbid"``). Angles in files are in degrees;
-the engine converts to radians. Position frame: x north, y east, z up (m).
+Unknown keys are rejected everywhere (``extra="forbid"``). Types are strict: a number is
+never read from a string or a boolean, an integer never from a float. Every number is
+finite unless its field says otherwise (the actuator limits, whose default ∞ means "no
+limit"); every integer fits the engine's 64-bit integers; every text is one printable line.
+Angles in files are in degrees; the engine converts to radians. Position frame: x north,
+y east, z up (m).
 """
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PrivateAttr, model_validator
 
 from ppcrl.core.kinds import ControllerKind
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-NonNegVec3 = Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=3, max_length=3)]
-PosVec3 = Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=3, max_length=3)]
+#: the largest coordinate or vector component a scenario may hold (m, m/s): far beyond any
+#: flight, small enough that sums and squares of a state stay finite
+BIG = 1e7
+#: the largest integer count or period (steps) the engine takes
+INT_MAX = 2**31 - 1
+
+Num = Annotated[float, Field(ge=-BIG, le=BIG)]
+Vec3 = Annotated[list[Num], Field(min_length=3, max_length=3)]
+NonNegVec3 = Annotated[
+    list[Annotated[float, Field(ge=0, le=BIG)]], Field(min_length=3, max_length=3)
+]
+PosVec3 = Annotated[list[Annotated[float, Field(gt=0, le=BIG)]], Field(min_length=3, max_length=3)]
 Prob = Annotated[float, Field(ge=0, lt=1)]
+Angle = Annotated[float, Field(ge=-360, le=360, description="deg")]
+Pitch = Annotated[float, Field(ge=-90, le=90, description="deg")]
+#: a limit that may be infinite ("none"); NaN is rejected by the bound
+Limit = Annotated[float, Field(gt=0, allow_inf_nan=True)]
 Inf = float("inf")
+
+
+def _one_line(text: str) -> str:
+    bad = next((c for c in text if not c.isprintable() or c == "\\"), None)
+    if bad is not None:
+        raise ValueError(f"must be one line of printable text without backslashes (found {bad!a})")
+    return text
+
+
+Text = Annotated[str, Field(max_length=200), AfterValidator(_one_line)]
 
 
 class Strict(BaseModel):
     # frozen: a validated scenario never changes, so what is derived from it (its resolved
     # numbers, `ppcrl.engine.setup.resolve`) is computed once
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
 
 class Sim(Strict):
     dt: float = Field(0.01, gt=0, le=0.1, description="integration and control step (s)")
     duration: float = Field(60.0, gt=0, le=36000, description="horizon (s)")
     seed: int = Field(0, ge=0, lt=2**63, description="seed of every random draw")
-    log_every: int = Field(1, ge=0, description="log every n-th step (0: no time series)")
-    separation_every: int = Field(1, ge=1, description="steps between separation checks")
+    log_every: int = Field(
+        1, ge=0, le=INT_MAX, description="log every n-th step (0: no time series)"
+    )
+    separation_every: int = Field(
+        1, ge=1, le=INT_MAX, description="steps between separation checks"
+    )
     steady_fraction: float = Field(0.2, gt=0, le=1, description="final share for steady_rmse")
 
     @model_validator(mode="after")
     def _steps(self) -> "Sim":
         if self.duration / self.dt > 5e7:
             raise ValueError("duration/dt must not exceed 5e7 steps")
+        if round(self.duration / self.dt) < 1:
+            raise ValueError("duration must last at least one step (dt)")
         return self
 
 
 class Segment(Strict):
-    start: float = Field(ge=0, description="segment start time (s)")
-    speed: float = Field(gt=0, description="target speed (m/s)")
+    start: float = Field(ge=0, le=36000, description="segment start time (s)")
+    speed: float = Field(gt=0, le=BIG, description="target speed (m/s)")
     course_rate_deg_s: float = Field(0.0, ge=-30, le=30, description="course rate (deg/s)")
     pitch_deg: float = Field(0.0, ge=-30, le=30, description="target pitch (deg)")
 
 
 class Leader(Strict):
     position: Vec3 = [30.0, 0.0, 500.0]
-    speed: float = Field(8.0, gt=0, description="initial speed (m/s)")
-    course_deg: float = 0.0
+    speed: float = Field(8.0, gt=0, le=BIG, description="initial speed (m/s)")
+    course_deg: Angle = 0.0
     pitch_deg: float = Field(0.0, ge=-30, le=30)
     speed_rate: float = Field(0.5, gt=0, description="speed-hold rate towards targets (1/s)")
     pitch_rate: float = Field(1.0, gt=0, description="pitch-hold rate towards targets (1/s)")
@@ -75,7 +108,7 @@ class Autopilot(Strict):
 
 
 class Funnel(Strict):
-    mu0: float | Vec3 = Field(4.0, description="initial bound μ₀ (m), scalar or per axis")
+    mu0: Num | Vec3 = Field(4.0, description="initial bound μ₀ (m), scalar or per axis")
     mu_inf: float = Field(0.2, gt=0, description="steady bound μ∞ (m)")
     rho: float = Field(0.5, ge=0, description="decay rate ρ (1/s)")
     size_from_initial: bool = Field(False, description="μ₀ per UAV/axis ≥ margin·|ω(0)|")
@@ -93,7 +126,7 @@ class Rbf(Strict):
     nodes: int = Field(7, ge=1, le=64)
     spacing: float = Field(1.0, gt=0, description="diagonal centres (j − (L+1)/2)·spacing")
     centres: list[Vec3] | None = Field(None, description="explicit centres, one per node")
-    width: float | list[Annotated[float, Field(gt=0)]] = Field(2.0, description="b_j")
+    width: Num | list[Annotated[float, Field(gt=0, le=BIG)]] = Field(2.0, description="b_j")
 
     @model_validator(mode="after")
     def _shapes(self) -> "Rbf":
@@ -178,17 +211,17 @@ class Link(Strict):
 
 
 class Actuators(Strict):
-    speed_min: float = Field(0.0, ge=0)
-    speed_max: float = Field(Inf, gt=0)
+    speed_min: float = Field(0.0, ge=0, le=BIG)
+    speed_max: Limit = Inf
     pitch_max_deg: float = Field(90.0, gt=0, le=90)
-    speed_rate: float = Field(Inf, gt=0, description="|dv*/dt| limit (m/s²)")
-    course_rate_deg_s: float = Field(Inf, gt=0)
-    pitch_rate_deg_s: float = Field(Inf, gt=0)
+    speed_rate: Limit = Field(Inf, description="|dv*/dt| limit (m/s²)")
+    course_rate_deg_s: Limit = Inf
+    pitch_rate_deg_s: Limit = Inf
 
 
 class Loss(Strict):
-    uav: int = Field(ge=0, description="follower index (0-based)")
-    time_s: float = Field(ge=0)
+    uav: int = Field(ge=0, le=INT_MAX, description="follower index (0-based)")
+    time_s: float = Field(ge=0, le=36000)
 
 
 class Faults(Strict):
@@ -199,11 +232,11 @@ class Follower(Strict):
     offset: Vec3
     position: Vec3 | None = Field(None, description="absolute initial position (m)")
     initial_error: Vec3 | None = Field(None, description="ω(0) (m)")
-    speed: float | None = Field(None, gt=0, description="default: the leader's")
-    course_deg: float | None = None
-    pitch_deg: float | None = None
-    critic_w0: float | list[float] = 0.7
-    actor_w0: float | list[float] = 0.6
+    speed: float | None = Field(None, gt=0, le=BIG, description="default: the leader's")
+    course_deg: Angle | None = None
+    pitch_deg: Pitch | None = None
+    critic_w0: Num | list[Num] = 0.7
+    actor_w0: Num | list[Num] = 0.6
     delta_eta: Vec3 | None = None
 
     @model_validator(mode="after")
@@ -216,9 +249,9 @@ class Follower(Strict):
 class Pattern(Strict):
     kind: Literal["line", "vee", "grid"]
     count: int = Field(ge=1, le=10_000_000)
-    spacing: float = Field(gt=0, description="m")
-    critic_w0: float | list[float] = 0.7
-    actor_w0: float | list[float] = 0.6
+    spacing: float = Field(gt=0, le=BIG, description="m")
+    critic_w0: Num | list[Num] = 0.7
+    actor_w0: Num | list[Num] = 0.6
 
 
 class Followers(Strict):
@@ -245,7 +278,7 @@ class Followers(Strict):
 class Origin(Strict):
     latitude_deg: float = Field(34.25, ge=-90, le=90)
     longitude_deg: float = Field(108.95, ge=-180, le=180)
-    altitude_m: float = Field(0.0, description="altitude of z = 0")
+    altitude_m: float = Field(0.0, ge=-1e4, le=1e5, description="altitude of z = 0")
 
 
 class Derived(dict):
@@ -259,8 +292,8 @@ class Derived(dict):
 class Scenario(Strict):
     #: the resolved run per controller kind (`ppcrl.engine.setup.resolve` fills it)
     _resolved: Derived = PrivateAttr(default_factory=Derived)
-    name: str = "custom"
-    description: str = ""
+    name: Text = "custom"
+    description: Text = ""
     sim: Sim = Field(default_factory=Sim)
     leader: Leader = Field(default_factory=Leader)
     autopilot: Autopilot = Field(default_factory=Autopilot)
