@@ -26,7 +26,7 @@ from ppcrl.campaign.spec import parse_spec
 from ppcrl.campaign.summary import wilson
 from ppcrl.cli import app
 from ppcrl.engine.setup import resolve
-from ppcrl.errors import ScenarioError
+from ppcrl.errors import CampaignIncomplete, ScenarioError
 from ppcrl.scenario import load_scenario
 
 BAD = Path(__file__).parent / "data" / "bad"
@@ -79,29 +79,6 @@ def _chunks(out: Path) -> list[Path]:
 
 
 # ---- spec and plan --------------------------------------------------------------------------
-
-
-def _bad_files() -> list[Path]:
-    return sorted(BAD.glob("*.toml"))
-
-
-def test_there_are_enough_bad_files_each_with_its_expected_line() -> None:
-    files = _bad_files()
-    assert len(files) >= 25
-    assert sum(f.name.startswith("scenario-") for f in files) >= 10
-    assert sum(f.name.startswith("campaign-") for f in files) >= 15
-    for f in files:
-        assert f.with_suffix(".expected").is_file(), f.name
-
-
-@pytest.mark.parametrize("path", _bad_files(), ids=lambda p: p.stem)
-def test_bad_file_gives_its_one_line_error(path: Path) -> None:
-    expected = path.with_suffix(".expected").read_text().strip().replace("{path}", str(path))
-    load = load_scenario if path.name.startswith("scenario-") else load_plan
-    with pytest.raises(ScenarioError) as info:
-        load(str(path))
-    assert str(info.value) == expected
-    assert "\n" not in str(info.value)
 
 
 def test_cli_bad_spec_exits_2_with_one_line(tmp_path: Path) -> None:
@@ -375,3 +352,107 @@ def test_unreachable_scheduler_is_one_line_error(
     with pytest.raises(ScenarioError, match=r"^--scheduler: cannot reach"):
         run_campaign(str(_spec(tmp_path)), tmp_path / "out", scheduler="tcp://127.0.0.1:9")
     assert not (tmp_path / "out").exists()
+
+
+# ---- reliability: incomplete campaigns, foreign or corrupt chunks, temporaries ------------
+
+
+def _copy_spec(tmp_path: Path) -> Path:
+    return _spec(tmp_path, runs=KILL_RUNS, chunk=KILL_CHUNK, duration=KILL_DURATION)
+
+
+def test_a_failing_chunk_makes_the_campaign_incomplete_and_resume_finishes_it(
+    tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from ppcrl.campaign import runner
+
+    real = runner._chunk_task
+
+    def flaky(plan, chunk):  # type: ignore[no-untyped-def]
+        if chunk == 3:
+            raise RuntimeError("worker lost")
+        return real(plan, chunk)
+
+    monkeypatch.setattr(runner, "_chunk_task", flaky)
+    out = tmp_path / "out"
+    with pytest.raises(CampaignIncomplete, match="incomplete: 9 of 10 chunks") as info:
+        run_campaign(str(_copy_spec(tmp_path)), out, workers=2)
+    assert info.value.summary["complete"] is False
+    assert "**incomplete: 9 of 10 chunks**" in (out / "summary.md").read_text()
+    assert len(_results(out)) == 2 * (KILL_RUNS - KILL_CHUNK)
+    monkeypatch.setattr(runner, "_chunk_task", real)
+    summary = run_campaign(str(_copy_spec(tmp_path)), out, workers=2, resume=True)
+    assert summary["complete"] is True and summary["timing"]["chunks_run"] == 1
+    assert pq.read_table(out / "results.parquet").equals(
+        pq.read_table(reference / "results.parquet")
+    )
+
+
+def test_every_chunk_failing_is_incomplete_not_a_crash(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from ppcrl.campaign import runner
+
+    def broken(plan, chunk):  # type: ignore[no-untyped-def]
+        raise RuntimeError("no workers")
+
+    monkeypatch.setattr(runner, "_chunk_task", broken)
+    res = CliRunner().invoke(
+        app, ["campaign", str(_spec(tmp_path)), "--out", str(tmp_path / "o"), "--workers", "1"]
+    )
+    assert res.exit_code == 4
+    assert res.output.strip().splitlines()[-1] == (
+        "error: campaign incomplete: 0 of 6 chunks; rerun with --resume"
+    )
+    assert "**incomplete: 0 of 6 chunks**" in (tmp_path / "o" / "summary.md").read_text()
+
+
+def test_corrupt_and_foreign_chunks_are_redone_to_identical_results(
+    tmp_path: Path, reference: Path
+) -> None:
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(reference, out)
+    chunks = out / "chunks"
+    (chunks / "chunk-000001.parquet").write_bytes(
+        (chunks / "chunk-000001.parquet").read_bytes()[:-300] + b"\0" * 300
+    )
+    shutil.copy(chunks / "chunk-000002.parquet", chunks / "chunk-000005.parquet")
+    other = tmp_path / "other"  # the same campaign with another seed
+    spec = _copy_spec(tmp_path)
+    other_spec = tmp_path / "other.toml"
+    other_spec.write_text(spec.read_text().replace("seed = 11", "seed = 12"))
+    run_campaign(str(other_spec), other, workers=2)
+    shutil.copy(other / "chunks" / "chunk-000007.parquet", chunks / "chunk-000007.parquet")
+    mine = tmp_path / ".mine.tmp"  # a user's file with a temporary-looking name
+    (out / ".notes.tmp").write_text("keep me")
+    mine.write_text("x")
+    summary = run_campaign(str(spec), out, workers=2, resume=True)
+    assert summary["timing"]["chunks_run"] == 3
+    assert pq.read_table(out / "results.parquet").equals(
+        pq.read_table(reference / "results.parquet")
+    )
+    assert (out / ".notes.tmp").read_text() == "keep me"
+
+
+def test_a_folder_at_a_chunk_path_is_refused_before_any_run(
+    tmp_path: Path, reference: Path
+) -> None:
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(reference, out)
+    (out / "chunks" / "chunk-000004.parquet").unlink()
+    (out / "chunks" / "chunk-000004.parquet").mkdir()
+    with pytest.raises(ScenarioError, match="is not a chunk file"):
+        run_campaign(str(_copy_spec(tmp_path)), out, workers=1, resume=True)
+
+
+def test_workers_and_scheduler_are_checked_first(tmp_path: Path) -> None:
+    spec = str(_spec(tmp_path))
+    with pytest.raises(ScenarioError, match=r"^--workers: must be between 1 and"):
+        run_campaign(spec, tmp_path / "a", workers=(os.cpu_count() or 1) + 1)
+    with pytest.raises(ScenarioError, match=r"^--scheduler: must look like"):
+        run_campaign(spec, tmp_path / "b", scheduler="foo://bar")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

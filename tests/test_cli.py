@@ -233,3 +233,15 @@ def test_lost_follower_with_every_output(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     assert _written(out) >= ALL_OUTPUTS
     assert read_acmi(out / "flight.acmi").objects[3].removed_t == pytest.approx(1.0, abs=0.06)
+
+
+def test_user_text_is_never_markup(tmp_path: Path) -> None:
+    out = tmp_path / "[bold]run"
+    res = _run(
+        *("run", "paper", "--out", str(out), "--no-figures", "--no-acmi"),
+        *("--set", 'name="[/bold] [red]x"', "--set", "sim.duration=1"),
+    )
+    assert res.exit_code == 0
+    assert "[/bold] [red]x · ppc-rl" in res.output and f"wrote {out}" in res.output
+    ok = _run("validate", "paper", "--set", 'name="[/bold]"')
+    assert ok.output.startswith("ok: [/bold] (4 followers")

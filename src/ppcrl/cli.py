@@ -23,6 +23,14 @@ EXIT_DIVERGED = 3
 EXIT_INCOMPLETE = 4
 
 
+#: typer ≥ 0.24 raises its own copy of click's exceptions, older ones click's
+USAGE_ERRORS: tuple[type[Exception], ...] = (
+    click.ClickException,
+    *(c for c in (getattr(typer, "TyperException", None),) if c is not None),
+)
+ABORTS: tuple[type[BaseException], ...] = (click.exceptions.Abort, typer.Abort)
+
+
 class OneLineErrors(TyperGroup):
     """Usage errors (a bad option value, an unknown option) as one line and exit 2."""
 
@@ -30,13 +38,13 @@ class OneLineErrors(TyperGroup):
         kwargs["standalone_mode"] = False
         try:
             rv = super().main(*args, **kwargs)
-        except click.exceptions.NoArgsIsHelpError as err:
-            click.echo(err.format_message())
+        except USAGE_ERRORS as err:
+            if type(err).__name__ == "NoArgsIsHelpError":  # `ppcrl` alone: the help
+                print(err.format_message())
+            else:
+                err_console.print(f"error: {printable(err.format_message())}", markup=False)
             sys.exit(EXIT_BAD_INPUT)
-        except click.ClickException as err:
-            err_console.print(f"error: {printable(err.format_message())}", markup=False)
-            sys.exit(EXIT_BAD_INPUT)
-        except click.exceptions.Abort:
+        except ABORTS:
             sys.exit(130)
         if isinstance(rv, int):  # typer.Exit(code) in non-standalone mode
             sys.exit(rv)

@@ -16,12 +16,13 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from ppcrl.core.layout import KINDS
 from ppcrl.engine import preflight
 from ppcrl.engine.preflight import Estimate
 from ppcrl.engine.simulate import simulate
-from ppcrl.errors import ScenarioError
+from ppcrl.errors import ScenarioError, printable
 from ppcrl.result import Result
 from ppcrl.scenario import load_scenario, scenario_toml
 from ppcrl.scenario.load import Overrides
@@ -162,7 +163,8 @@ def write_views(res: Result, out: Path) -> None:
 
 def summary_table(res: Result) -> Table:
     m = res.metrics
-    table = Table(title=f"{res.scenario.name} · {res.resolved.kind} · {m['steps']} steps")
+    title = f"{printable(res.scenario.name)} · {res.resolved.kind} · {m['steps']} steps"
+    table = Table(title=Text(title, style="italic"))
     for col in (
         "UAV",
         "RMSE (m)",
@@ -215,7 +217,13 @@ def prepare(
 def reserve_out(out: Path) -> tuple[Path, list[Path]]:
     """Check that `out` can be written and create its temporary sibling (and any missing
     parent folders): (temporary dir, folders created). ScenarioError naming --out if not."""
-    out = Path(out)
+    try:
+        return _reserve(Path(out))
+    except OSError as err:  # e.g. a name too long to look up
+        raise ScenarioError("--out", f"{out} cannot be written ({err.strerror or err})") from None
+
+
+def _reserve(out: Path) -> tuple[Path, list[Path]]:
     if out.is_symlink() and not out.exists():
         raise ScenarioError("--out", f"{out} is a dangling symbolic link")
     if out.exists() and not out.is_dir():
@@ -301,5 +309,5 @@ def run_to_dir(
         raise
     if console is not None:
         console.print(summary_table(res))
-        console.print(f"wrote {out}", markup=False, highlight=False)
+        console.print(f"wrote {printable(str(out))}", markup=False, highlight=False)
     return res.metrics

@@ -18,5 +18,5 @@ def run_bench(quick: bool, json_path: Path | None, console: Console) -> dict[str
     print_table(results, console)
     if json_path is not None:
         write_json(results, json_path)
-        console.print(f"wrote {json_path}")
+        console.print(f"wrote {json_path}", markup=False)
     return results

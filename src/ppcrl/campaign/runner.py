@@ -35,7 +35,7 @@ from rich.text import Text
 from ppcrl.campaign import store
 from ppcrl.campaign.plan import Plan, prepare
 from ppcrl.campaign.spec import parse_spec, read_spec_text
-from ppcrl.campaign.worker import rows_table, run_chunk
+from ppcrl.campaign.worker import rows_table, run_chunk, schema
 from ppcrl.errors import CampaignIncomplete, ScenarioError, printable
 
 CONNECT_TIMEOUT = "10s"
@@ -143,7 +143,7 @@ def _execute(
     is dropped once its file is written, so the cluster releases its rows."""
     errors: dict[int, str] = {}
     columns = [
-        TextColumn("[bold]{task.description}"),
+        TextColumn("{task.description}", markup=False, style="bold"),
         BarColumn(),
         MofNCompleteColumn(),
         TextColumn("runs"),
@@ -154,7 +154,7 @@ def _execute(
     ]
     already = sum(n for c, n in expected.items() if c not in set(todo))
     with Progress(*columns, console=console) as progress:
-        task = progress.add_task(plan.spec.name, total=plan.total, completed=already)
+        task = progress.add_task(printable(plan.spec.name), total=plan.total, completed=already)
         if isinstance(client, ThreadPoolExecutor):
             futures = {client.submit(_chunk_task, plan, c): c for c in todo}
             finished = threads_completed(list(futures))
@@ -241,7 +241,7 @@ def run_campaign(
             client.close()
     elapsed = time.perf_counter() - t0
     finished = sorted(done | (set(todo) - set(errors)))
-    table = store.combine(out, finished)
+    table = store.combine(out, finished, schema(plan))
     df = table.to_pandas()
     from ppcrl.campaign.summary import write_summary
 
@@ -256,7 +256,7 @@ def run_campaign(
     summary = write_summary(plan, df, out, timing)
     bad = int((df["status"] != "ok").sum()) if len(df) else 0
     console.print(
-        f"{len(df)} runs in {elapsed:.1f} s ({bad} failed) → {out}/summary.md",
+        f"{len(df)} runs in {elapsed:.1f} s ({bad} failed) → {printable(str(out))}/summary.md",
         markup=False,
     )
     for c, e in sorted(errors.items()):

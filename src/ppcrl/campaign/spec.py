@@ -31,7 +31,7 @@ Errors are one line, 'field: rule', like the scenario loader's.
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -42,7 +42,8 @@ from ppcrl.scenario.schema import Text
 
 Distribution = Literal["uniform", "loguniform", "normal", "integers", "choice"]
 Design = Literal["product", "one-at-a-time"]
-Scalar = bool | int | float | str
+#: a value for a scenario field: checked by the scenario schema (which names the field)
+Scalar = bool | int | Annotated[float, Field(allow_inf_nan=True)] | str
 Value = Scalar | list[Scalar] | list[list[Scalar]]
 
 #: the parameters each distribution takes (all others must be left out)

@@ -157,11 +157,12 @@ def open_directory(out: Path, manifest: dict[str, Any], resume: bool) -> None:
     write_text_atomic(path, json.dumps(manifest, indent=2, sort_keys=True, default=str))
 
 
-def combine(out: Path, chunks: list[int]) -> pa.Table:
-    """Concatenate the given (finished) chunks' files in chunk order into results.parquet."""
+def combine(out: Path, chunks: list[int], schema: pa.Schema) -> pa.Table:
+    """Concatenate the given (finished) chunks' files in chunk order into results.parquet
+    (an empty table of the campaign's schema when none finished)."""
     tables = [
         pq.read_table(chunk_path(out, c)).replace_schema_metadata(None) for c in sorted(chunks)
     ]
-    table = pa.concat_tables(tables) if tables else pa.table({})
+    table = pa.concat_tables(tables) if tables else schema.empty_table()
     write_table_atomic(out / RESULTS, table)
     return table

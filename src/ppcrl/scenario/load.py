@@ -1,5 +1,6 @@
 """Loading scenarios: built-in names or TOML files, dotted overrides, one-line errors."""
 
+import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from importlib import resources
@@ -139,8 +140,12 @@ def format_validation_error(
     err: ValidationError, top: str = "scenario", schema: str = "the schema"
 ) -> ScenarioError:
     """The first pydantic error as 'dotted.field: rule' (one line); `top` for the root."""
-    first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"] if not _is_type_tag(p)) or top
+    errors = err.errors()
+    field = _field(errors[0]["loc"])
+    # a union reports one error per member: the deepest one is about the value given
+    same = [e for e in errors if _field(e["loc"])[: len(field)] == field]
+    first = max(same, key=lambda e: len(e["loc"]))
+    loc = ".".join(_field(first["loc"])) or top
     msg = first["msg"].removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
         msg = f"unknown key (not part of {schema})"
@@ -149,12 +154,21 @@ def format_validation_error(
     return ScenarioError(loc, msg)
 
 
+_TYPE_TAG = re.compile(r"^[a-z][a-z0-9_-]*(\[.*\])?$")
+
+
 def _is_type_tag(part: object) -> bool:
     """A union member's tag pydantic puts in an error's location ('constrained-float')."""
     text = str(part)
-    return isinstance(part, str) and (
-        "-" in text or "[" in text or text in {"float", "int", "str", "bool", "list"}
+    return (
+        isinstance(part, str)
+        and _TYPE_TAG.match(text) is not None
+        and ("-" in text or "[" in text or text in {"float", "int", "str", "bool", "list"})
     )
+
+
+def _field(loc: tuple[Any, ...]) -> tuple[str, ...]:
+    return tuple(str(p) for p in loc if not _is_type_tag(p))
 
 
 def validate(raw: Mapping[str, Any]) -> Scenario:
