@@ -39,10 +39,11 @@ class OneLineErrors(TyperGroup):
         try:
             rv = super().main(*args, **kwargs)
         except USAGE_ERRORS as err:
+            message = getattr(err, "format_message", lambda: str(err))()
             if type(err).__name__ == "NoArgsIsHelpError":  # `ppcrl` alone: the help
-                print(err.format_message())
+                print(message)
             else:
-                err_console.print(f"error: {printable(err.format_message())}", markup=False)
+                err_console.print(f"error: {printable(message)}", markup=False)
             sys.exit(EXIT_BAD_INPUT)
         except ABORTS:
             sys.exit(130)
