@@ -245,3 +245,53 @@ def test_user_text_is_never_markup(tmp_path: Path) -> None:
     assert "[/bold] [red]x · ppc-rl" in res.output and f"wrote {out}" in res.output
     ok = _run("validate", "paper", "--set", 'name="[/bold]"')
     assert ok.output.startswith("ok: [/bold] (4 followers")
+
+
+def test_sigterm_mid_run_leaves_nothing_behind(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "big"
+    cmd = [sys.executable, "-c", "import sys; from ppcrl.cli import main; sys.exit(main())"]
+    args = ["run", "paper", "--out", str(out), "--set", "sim.log_every=0"]
+    args += ["--set", "followers={pattern={kind='grid', count=4000, spacing=20.0}}"]
+    args += ["--set", "sim.duration=600", "--set", "funnel.size_from_initial=true"]
+    proc = subprocess.Popen([*cmd, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob(".big.*")):
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        time.sleep(0.5)  # inside the simulation
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_rerun_swaps_the_new_result_in_at_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from ppcrl import atomic
+
+    out = tmp_path / "run"
+    args = ["run", "paper", "--out", str(out), "--no-figures", "--no-acmi", "--set"]
+    assert _run(*args, "sim.duration=1").exit_code == 0
+    swaps: list[bool] = []
+    real = atomic.exchange
+
+    def exchange(a: Path, b: Path) -> bool:
+        swaps.append(real(a, b))
+        return swaps[-1]
+
+    monkeypatch.setattr(atomic, "exchange", exchange)
+    assert _run(*args, "sim.duration=2").exit_code == 0
+    assert swaps == [True]  # one atomic step: --out is never missing
+    assert json.loads((out / "metrics.json").read_text())["steps"] == 200
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]

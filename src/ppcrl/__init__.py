@@ -12,8 +12,10 @@ Prescribed performance control with a simplified actor–critic (Qiang, Han, Sun
 
 from typing import TYPE_CHECKING, Any
 
+from ppcrl._cache_dir import use_user_cache
 from ppcrl._vector_width import prefer_wide_vectors
 
+use_user_cache()
 prefer_wide_vectors()
 
 from ppcrl.errors import DivergenceError, PpcrlError, ScenarioError  # noqa: E402

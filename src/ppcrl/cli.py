@@ -39,7 +39,8 @@ class OneLineErrors(TyperGroup):
         try:
             rv = super().main(*args, **kwargs)
         except USAGE_ERRORS as err:
-            message = getattr(err, "format_message", lambda: str(err))()
+            fmt = getattr(err, "format_message", None)
+            message = fmt() if callable(fmt) else str(err)
             if type(err).__name__ == "NoArgsIsHelpError":  # `ppcrl` alone: the help
                 print(message)
             else:

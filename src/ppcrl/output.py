@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from ppcrl import atomic
 from ppcrl.core.layout import KINDS
 from ppcrl.engine import preflight
 from ppcrl.engine.preflight import Estimate
@@ -296,7 +297,9 @@ def run_to_dir(
             if opts.acmi:
                 name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
                 write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
-        if out.exists():
+        if out.exists() and atomic.exchange(tmp, out):
+            shutil.rmtree(tmp, ignore_errors=True)  # it holds the previous result now
+        elif out.exists():  # no atomic exchange here: two renames
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
             os.replace(out, old / "previous")
             os.replace(tmp, out)
