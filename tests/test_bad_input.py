@@ -95,6 +95,7 @@ def test_validate_ok_exactly_when_run_starts(
     [
         (["--acmi-rate", "abc"], "error: Invalid value for '--acmi-rate': "),
         (["--acmi-rate", "inf"], "error: --acmi-rate: must be > 0 and finite"),
+        (["--acmi-rate", "1e-310"], "error: --acmi-rate: must give at least one frame over"),
         (["--acmi-rate", "nan"], "error: --acmi-rate: must be > 0 and finite"),
         (["--bogus"], "error: No such option: --bogus"),
         (["--controller", "[red]x"], "error: --controller: must be one of"),

@@ -212,6 +212,12 @@ def prepare(
     if not (math.isfinite(opts.acmi_rate_hz) and opts.acmi_rate_hz > 0):
         raise ScenarioError("--acmi-rate", "must be > 0 and finite")
     scenario = load_scenario(name_or_path, overrides)
+    if opts.acmi and opts.acmi_rate_hz * scenario.sim.duration < 1:
+        raise ScenarioError(
+            "--acmi-rate",
+            f"must give at least one frame over the run (≥ {1 / scenario.sim.duration:.3g} "
+            f"for {scenario.sim.duration:g} s)",
+        )
     return scenario, preflight.check(scenario, outputs=True)
 
 
