@@ -400,7 +400,7 @@ def test_every_chunk_failing_is_incomplete_not_a_crash(
     res = CliRunner().invoke(
         app, ["campaign", str(_spec(tmp_path)), "--out", str(tmp_path / "o"), "--workers", "1"]
     )
-    assert res.exit_code == 4
+    assert res.exit_code == 5
     assert res.output.strip().splitlines()[-1] == (
         "error: campaign incomplete: 0 of 6 chunks; rerun with --resume"
     )

@@ -2,7 +2,7 @@
 
 Domain errors are mapped to exit codes here and nowhere else: ScenarioError (bad input,
 options included) → 2 with one line on stderr, a diverged run → 3, a campaign that did
-not finish every chunk → 4. No user text is ever read as rich markup.
+not finish every chunk → 5 (4 is kept for `run --strict`). No user text is ever read as rich markup.
 """
 
 import signal
@@ -20,7 +20,7 @@ from ppcrl.errors import CampaignIncomplete, ScenarioError, printable
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
-EXIT_INCOMPLETE = 4
+EXIT_INCOMPLETE = 5
 
 
 #: typer ≥ 0.24 raises its own copy of click's exceptions, older ones click's
@@ -204,7 +204,7 @@ def campaign(
 ) -> None:
     """Run a Monte Carlo campaign on Dask, chunk by chunk, resumable.
 
-    Exits 4 when some chunk did not finish (the summary says "incomplete"); --resume
+    Exits 5 when some chunk did not finish (the summary says "incomplete"); --resume
     then runs only those."""
     from ppcrl.campaign import run_campaign
     from ppcrl.campaign.runner import Tls

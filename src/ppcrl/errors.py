@@ -1,7 +1,7 @@
 """Exception hierarchy: every domain error is also a built-in, so callers can catch either.
 
 The CLI maps them to exit codes at its edge: ScenarioError (bad input) → 2,
-a diverged run → 3, CampaignIncomplete → 4.
+a diverged run → 3, CampaignIncomplete → 5.
 """
 
 
@@ -25,7 +25,7 @@ class ScenarioError(PpcrlError, ValueError):
 
 
 class CampaignIncomplete(PpcrlError, RuntimeError):
-    """A campaign ended with chunks not finished (the CLI exits 4)."""
+    """A campaign ended with chunks not finished (the CLI exits 5)."""
 
     def __init__(self, finished: int, chunks: int, summary: dict) -> None:
         self.finished = finished
