@@ -117,7 +117,7 @@ def test_out_errors_are_caught_before_the_run(tmp_path: Path, no_simulation: Non
     dangling = tmp_path / "link"
     dangling.symlink_to(tmp_path / "nowhere")
     cases = {
-        a_file: "exists and is not a directory",
+        a_file: "exists and is not a folder",
         a_file / "below": "is not a directory",
         tmp_path / ("x" * 300): "cannot be written (File name too long)",
         dangling: "is a dangling symbolic link",

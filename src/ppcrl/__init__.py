@@ -23,6 +23,7 @@ from ppcrl.errors import DivergenceError, PpcrlError, ScenarioError  # noqa: E40
 if TYPE_CHECKING:
     from ppcrl.engine.simulate import simulate, simulate_runs
     from ppcrl.result import Result
+    from ppcrl.run_folder import load_run
     from ppcrl.scenario import Scenario, builtin_names, load_scenario, scenario_toml
 
 __version__ = "0.1.0"
@@ -33,6 +34,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "builtin_names",
+    "load_run",
     "load_scenario",
     "scenario_toml",
     "simulate",
@@ -48,6 +50,7 @@ _LAZY = {
     "Result": "ppcrl.result",
     "Scenario": "ppcrl.scenario",
     "builtin_names": "ppcrl.scenario",
+    "load_run": "ppcrl.run_folder",
     "load_scenario": "ppcrl.scenario",
     "scenario_toml": "ppcrl.scenario",
 }

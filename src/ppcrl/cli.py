@@ -1,8 +1,9 @@
 """The `ppcrl` command line: thin typer commands that delegate to the library.
 
 Domain errors are mapped to exit codes here and nowhere else: ScenarioError (bad input,
-options included) → 2 with one line on stderr, a diverged run → 3, a campaign that did
-not finish every chunk → 5 (4 is kept for `run --strict`). No user text is ever read as rich markup.
+options included) → 2 with one line on stderr, a diverged run → 3, `run --strict` on a
+run that left its funnel or came too close → 4, a campaign that did not finish every
+chunk → 5. No user text is ever read as rich markup.
 """
 
 import signal
@@ -20,6 +21,7 @@ from ppcrl.errors import CampaignIncomplete, ScenarioError, printable
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
+EXIT_STRICT = 4
 EXIT_INCOMPLETE = 5
 
 
@@ -76,9 +78,24 @@ def fail(err: ScenarioError) -> typer.Exit:
 @app.command()
 def run(
     scenario: Annotated[str, typer.Argument(help="built-in name or TOML file")] = "paper",
-    out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("runs/paper"),
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            help="run folder: new, empty or a previous ppcrl run "
+            "(default: a fresh runs/<scenario>-<controller>-<n>)",
+        ),
+    ] = None,
     controller: Annotated[str | None, typer.Option("--controller", help=KIND_HELP)] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+    strict: Annotated[
+        bool,
+        typer.Option(
+            "--strict",
+            help="exit 4 when the funnel was left or two UAVs came closer than "
+            "safety.min_separation_m",
+        ),
+    ] = False,
     no_acmi: Annotated[bool, typer.Option("--no-acmi", help="skip flight.acmi")] = False,
     acmi_zip: Annotated[bool, typer.Option("--acmi-zip", help="write flight.zip.acmi")] = False,
     acmi_rate: Annotated[
@@ -107,10 +124,12 @@ def run(
         err_console.print(
             f"error: run diverged (non-finite state) at t = "
             f"{metrics['diverged_time_s']:.2f} s; outputs up to then written to "
-            f"{printable(str(out))}",
+            f"{printable(metrics['out'])}",
             markup=False,
         )
         raise typer.Exit(EXIT_DIVERGED)
+    if strict and not metrics["held"]:
+        raise typer.Exit(EXIT_STRICT)
 
 
 @app.command()

@@ -27,11 +27,10 @@ def uav_lines(
     ax.grid(alpha=0.3)
 
 
-def _save(fig: Figure, path: Path) -> str:
+def _finish(fig: Figure) -> Figure:
     FigureCanvasAgg(fig)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return str(path)
+    return fig
 
 
 def _grid(n: int, title: str, height: float = 2.4) -> tuple[Figure, list]:
@@ -41,7 +40,7 @@ def _grid(n: int, title: str, height: float = 2.4) -> tuple[Figure, list]:
     return fig, axes
 
 
-def fig3_position_errors(res: "Result", path: Path) -> str:
+def fig3_position_errors(res: "Result") -> Figure:
     """Fig. 3: ω on x, y, z for each UAV inside ±ζ (dashed)."""
     t, keep = res.t, res.finite
     fig, axes = _grid(3, f"Position errors and funnels ({res.resolved.kind})")
@@ -52,10 +51,10 @@ def fig3_position_errors(res: "Result", path: Path) -> str:
         ax.plot(t[keep], -z[keep].max(axis=1), "k--", lw=1)
     axes[-1].set_xlabel("t (s)")
     axes[0].legend(fontsize=7, ncol=6, loc="upper right")
-    return _save(fig, path)
+    return _finish(fig)
 
 
-def fig4_attitude_errors(res: "Result", path: Path) -> str:
+def fig4_attitude_errors(res: "Result") -> Figure:
     """Fig. 4: speed, course and pitch errors relative to the leader."""
     t, keep = res.t, res.finite
     att = res.attitude_errors()
@@ -69,10 +68,10 @@ def fig4_attitude_errors(res: "Result", path: Path) -> str:
         uav_lines(ax, t[keep], att[key][keep] * scale, label, _uavs(att[key].shape[1]))
     axes[-1].set_xlabel("t (s)")
     axes[0].legend(fontsize=7, ncol=6, loc="upper right")
-    return _save(fig, path)
+    return _finish(fig)
 
 
-def fig5_weights(res: "Result", path: Path) -> str:
+def fig5_weights(res: "Result") -> Figure:
     """Fig. 5: actor and critic weights (per node, mean over the three outputs)."""
     t, keep = res.t, res.finite
     fig, axes = _grid(2, "Actor (a) and critic (b) weights", height=3.0)
@@ -90,12 +89,10 @@ def fig5_weights(res: "Result", path: Path) -> str:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=4)
     axes[-1].set_xlabel("t (s)")
-    return _save(fig, path)
+    return _finish(fig)
 
 
-def _per_uav(
-    res: "Result", name: str, label: str, title: str, path: Path, log: bool = False
-) -> str:
+def _per_uav(res: "Result", name: str, label: str, title: str, log: bool = False) -> Figure:
     t, keep = res.t, res.finite
     y = res.series(name)
     idx = _uavs(y.shape[1])[:4]
@@ -107,19 +104,29 @@ def _per_uav(
         ax.set_ylabel(f"{label}{i + 1}")
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t (s)")
-    return _save(fig, path)
+    return _finish(fig)
 
 
-def run_figures(res: "Result", out_dir: str | Path) -> list[str]:
-    """Write fig3_position_errors … fig7_adaptive PNGs into out_dir; return their paths."""
+def run_figures(res: "Result") -> dict[str, Figure]:
+    """The paper-style figures of one run, by file stem (fig3_position_errors …
+    fig7_adaptive): matplotlib Figures, drawn without pyplot and written nowhere."""
     if res.log is None:
         raise ValueError("figures need a time series (sim.log_every > 0)")
+    return {
+        "fig3_position_errors": fig3_position_errors(res),
+        "fig4_attitude_errors": fig4_attitude_errors(res),
+        "fig5_weights": fig5_weights(res),
+        "fig6_costs": _per_uav(res, "cost_V", "V", "Cost V_i = eᵀe + UᵀU", log=True),
+        "fig7_adaptive": _per_uav(res, "psi_hat", "Ψ̂", "Adaptive laws Ψ̂_i"),
+    }
+
+
+def save_figures(res: "Result", out_dir: str | Path) -> list[str]:
+    """Write run_figures(res) as <stem>.png into out_dir (made if missing); their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return [
-        fig3_position_errors(res, out / "fig3_position_errors.png"),
-        fig4_attitude_errors(res, out / "fig4_attitude_errors.png"),
-        fig5_weights(res, out / "fig5_weights.png"),
-        _per_uav(res, "cost_V", "V", "Cost V_i = eᵀe + UᵀU", out / "fig6_costs.png", log=True),
-        _per_uav(res, "psi_hat", "Ψ̂", "Adaptive laws Ψ̂_i", out / "fig7_adaptive.png"),
-    ]
+    paths = []
+    for stem, fig in run_figures(res).items():
+        fig.savefig(out / f"{stem}.png", dpi=110)
+        paths.append(str(out / f"{stem}.png"))
+    return paths

@@ -6,9 +6,6 @@ so invalid input leaves nothing behind and a reader never sees a half-written DI
 
 import json
 import math
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,7 +15,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from ppcrl import atomic
+from ppcrl import provenance, run_folder
 from ppcrl.core.layout import KINDS
 from ppcrl.engine import preflight
 from ppcrl.engine.preflight import Estimate
@@ -53,6 +50,20 @@ def _clean(obj: Any) -> Any:
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
+
+
+def write_timeseries(res: Result, path: Path) -> None:
+    """timeseries.parquet: `res.to_pandas()`, each column's unit in the file's metadata
+    (key "units", a JSON object column → unit; read with pyarrow's schema.metadata)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from ppcrl.result import unit
+
+    table = pa.Table.from_pandas(res.to_pandas(), preserve_index=False)
+    units = {c: unit(c) for c in table.column_names}
+    meta = {**(table.schema.metadata or {}), b"units": json.dumps(units).encode()}
+    pq.write_table(table.replace_schema_metadata(meta), path)
 
 
 #: above this many followers the per-UAV metrics go to per_uav.parquet, not metrics.json
@@ -162,6 +173,29 @@ def write_views(res: Result, out: Path) -> None:
     write_trajectories_html(out / "trajectories_3d.html", t=res.t[keep], positions=pos, names=names)
 
 
+def verdict(metrics: dict[str, Any], min_separation_m: float) -> tuple[str, bool]:
+    """(one line on how the run went, whether it held: funnel kept, no pair closer than
+    min_separation_m, not diverged)."""
+    if metrics["diverged"]:
+        return f"verdict: DIVERGED at t = {metrics['diverged_time_s']:.2f} s", False
+    ratio, bad = metrics["max_funnel_ratio"], metrics["funnel_violations"]
+    held = bad == 0
+    text = (
+        f"funnel held (worst |ω|/ζ {ratio:.3f})"
+        if held
+        else f"funnel LEFT (worst |ω|/ζ {ratio:.3g}, {bad} violating samples)"
+    )
+    sep = metrics.get("min_separation_m")
+    if sep is None:
+        return f"verdict: {text}; one follower, no closest approach", held
+    close = sep < min_separation_m
+    text += f"; closest approach {sep:.2f} m"
+    text += (
+        f" BELOW the {min_separation_m:g} m limit" if close else f" (limit {min_separation_m:g} m)"
+    )
+    return f"verdict: {text}", held and not close
+
+
 def summary_table(res: Result) -> Table:
     m = res.metrics
     title = f"{printable(res.scenario.name)} · {res.resolved.kind} · {m['steps']} steps"
@@ -221,55 +255,16 @@ def prepare(
     return scenario, preflight.check(scenario, outputs=True)
 
 
-def reserve_out(out: Path) -> tuple[Path, list[Path]]:
-    """Check that `out` can be written and create its temporary sibling (and any missing
-    parent folders): (temporary dir, folders created). ScenarioError naming --out if not."""
-    try:
-        return _reserve(Path(out))
-    except OSError as err:  # e.g. a name too long to look up
-        raise ScenarioError("--out", f"{out} cannot be written ({err.strerror or err})") from None
+def with_controller(scenario: Scenario, kind: str) -> Scenario:
+    """The scenario with controller.kind = kind (validated, like any override)."""
+    from ppcrl.scenario.load import apply_overrides, validate
 
-
-def _reserve(out: Path) -> tuple[Path, list[Path]]:
-    if out.is_symlink() and not out.exists():
-        raise ScenarioError("--out", f"{out} is a dangling symbolic link")
-    if out.exists() and not out.is_dir():
-        raise ScenarioError("--out", f"{out} exists and is not a directory")
-    base = out.parent
-    missing: list[Path] = []
-    while not base.exists():
-        if base.is_symlink():
-            raise ScenarioError("--out", f"{base} is a dangling symbolic link")
-        missing.append(base)
-        base = base.parent
-    if not base.is_dir():
-        raise ScenarioError("--out", f"{base} is not a directory")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise ScenarioError("--out", f"{base} is not writable")
-    created: list[Path] = []
-    try:
-        for d in reversed(missing):
-            d.mkdir()
-            created.append(d)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    except OSError as err:
-        _remove_created(created)
-        raise ScenarioError("--out", f"{out} cannot be written ({err.strerror or err})") from None
-    tmp.chmod(0o755)
-    return tmp, created
-
-
-def _remove_created(created: list[Path]) -> None:
-    for d in reversed(created):
-        try:
-            d.rmdir()
-        except OSError:
-            break
+    return validate(apply_overrides(scenario.model_dump(mode="python"), {"controller.kind": kind}))
 
 
 def run_to_dir(
     name_or_path: str,
-    out: Path,
+    out: Path | None,
     controller: str | None = None,
     overrides: Overrides = None,
     options: RunOptions | None = None,
@@ -277,14 +272,21 @@ def run_to_dir(
 ) -> dict[str, Any]:
     """Load, simulate and write DIR (metrics.json, scenario.toml, time series, figures, ACMI).
 
+    out: the run folder (see `ppcrl.run_folder` for what it may be); None for a fresh
+    runs/<scenario>-<controller>-<n>. The metrics returned carry "out", the folder written.
+
     Raises ScenarioError before anything is written (input, memory, --out); a diverged run
     is still written. Interrupted (an exception, Ctrl-C, SIGTERM through the CLI), it leaves
     nothing of its own behind.
     """
     opts = options or RunOptions()
     scenario, est = prepare(name_or_path, controller, overrides, opts)
-    out = Path(out)
-    tmp, created = reserve_out(out)
+    kind = controller or scenario.controller.kind
+    if kind != scenario.controller.kind:  # what ran, so DIR/scenario.toml reruns it
+        scenario = with_controller(scenario, kind)
+    out = run_folder.default_out(scenario.name, kind) if out is None else Path(out)
+    spot = run_folder.reserve(out)
+    tmp = spot.tmp
     try:
         if console is not None and est.seconds > 30:
             console.print(
@@ -292,31 +294,26 @@ def run_to_dir(
                 f"{est.seconds / 60:.0f} min and {preflight.size(est.bytes)} of memory",
                 markup=False,
             )
-        res = simulate(scenario, controller)
+        res = simulate(scenario)
+        res.metrics["provenance"] = provenance.record(kind, scenario.sim.seed)
         write_metrics(tmp / "metrics.json", res.metrics)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
         if res.log is not None and res.finite.any():
-            res.to_pandas().to_parquet(tmp / "timeseries.parquet", index=False)
+            write_timeseries(res, tmp / "timeseries.parquet")
             if opts.figures:
-                res.plot(str(tmp / "figures"))
+                res.save_figures(tmp / "figures")
                 write_views(res, tmp)
             if opts.acmi:
                 name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
                 write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
-        if out.exists() and atomic.exchange(tmp, out):
-            shutil.rmtree(tmp, ignore_errors=True)  # it holds the previous result now
-        elif out.exists():  # no atomic exchange here: two renames
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
-            os.replace(out, old / "previous")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
+        run_folder.put_in_place(spot)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        _remove_created(created)
+        run_folder.discard(spot)
         raise
     if console is not None:
         console.print(summary_table(res))
         console.print(f"wrote {printable(str(out))}", markup=False, highlight=False)
-    return res.metrics
+    line, held = verdict(res.metrics, scenario.safety.min_separation_m)
+    if console is not None:
+        console.print(line, markup=False, highlight=False)
+    return {**res.metrics, "out": str(out), "held": held}

@@ -8,14 +8,42 @@ import numpy as np
 from ppcrl.core import layout as L
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     import pandas as pd
+    from matplotlib.figure import Figure
 
     from ppcrl.engine.setup import Resolved
 
 LEADER_NAMES = ("x", "y", "z", "v", "psi", "theta")
 
+#: the unit of each time-series column (angles in rad in every output; only scenario files
+#: take degrees, in the fields named *_deg); weights and transformed errors are unitless
+UNITS: dict[str, str] = {
+    "t": "s",
+    "uav": "1-based follower number, as in figures and tables",
+    **dict.fromkeys(("x", "y", "z"), "m (x north, y east, z up)"),
+    **dict.fromkeys(("v", "v_cmd"), "m/s"),
+    **dict.fromkeys(("psi", "theta", "psi_cmd", "theta_cmd"), "rad"),
+    **dict.fromkeys(("omega_x", "omega_y", "omega_z", "zeta_x", "zeta_y", "zeta_z"), "m"),
+    **dict.fromkeys(("e_x", "e_y", "e_z"), "1 (transformed error)"),
+    "psi_hat": "1",
+    "actor_norm": "1",
+    "critic_norm": "1",
+    "cost_V": "1",
+    "actor_out_norm": "1",
+}
 
-@dataclass
+
+def unit(column: str) -> str:
+    """The unit of a `Result.to_pandas()` column (leader_* as their follower names)."""
+    name = column.removeprefix("leader_")
+    if name.startswith(("wa_", "wc_")):
+        return "1"
+    return UNITS.get(name, "1")
+
+
+@dataclass(repr=False)
 class Result:
     """One simulated run.
 
@@ -31,6 +59,15 @@ class Result:
     dt: float
     log_every: int
     _cache: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def __repr__(self) -> str:
+        m = self.metrics
+        samples = 0 if self.log is None else int(self.log.shape[0])
+        return (
+            f"Result(scenario={self.scenario.name!r}, controller={self.resolved.kind!r}, "
+            f"followers={self.resolved.count}, steps={m.get('steps')}, samples={samples}, "
+            f"diverged={m.get('diverged')}, max_funnel_ratio={m.get('max_funnel_ratio')})"
+        )
 
     @property
     def scenario(self):
@@ -153,8 +190,15 @@ class Result:
             cols[f"leader_{name}"] = np.repeat(leader_log[keep, j], m)
         return pd.DataFrame(cols)
 
-    def plot(self, out_dir: str) -> list[str]:
-        """Write the paper-style figures (Figs 3–7 analogues) as PNG files; return paths."""
+    def plot(self) -> dict[str, "Figure"]:
+        """The paper-style figures (analogues of Figs 3–7) as matplotlib Figures, by name
+        (fig3_position_errors, …, fig7_adaptive); nothing is written."""
         from ppcrl.figures import run_figures
 
-        return run_figures(self, out_dir)
+        return run_figures(self)
+
+    def save_figures(self, out_dir: "str | Path") -> list[str]:
+        """Write `plot()`'s figures as PNG files into out_dir; return their paths."""
+        from ppcrl.figures import save_figures
+
+        return save_figures(self, out_dir)

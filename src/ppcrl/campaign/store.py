@@ -148,9 +148,12 @@ def open_directory(out: Path, manifest: dict[str, Any], resume: bool) -> None:
             )
         clean_temporaries(out)
         return
-    if (out / CHUNKS).is_dir() and any((out / CHUNKS).glob("chunk-*.parquet")):
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise ScenarioError("--out", f"{out} is not a folder (or is a symbolic link)")
+    if out.is_dir() and any(out.iterdir()):
         raise ScenarioError(
-            "--out", f"{out} holds chunk files but no {MANIFEST}; choose another directory"
+            "--out",
+            f"{out} holds files but no campaign ({MANIFEST}); give a new or empty folder",
         )
     out.mkdir(parents=True, exist_ok=True)
     clean_temporaries(out)

@@ -1,12 +1,15 @@
 """Public entry points: simulate one scenario, or many runs batched through one kernel."""
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ppcrl.core import layout as L
+from ppcrl.core.kinds import KINDS
 from ppcrl.engine.batch import build_batch, fault_signature, structure_key
 from ppcrl.engine.driver import run_batch
 from ppcrl.engine.setup import Resolved, resolve
+from ppcrl.errors import ScenarioError
 from ppcrl.metrics import run_metrics
 from ppcrl.result import Result
 from ppcrl.scenario.schema import Scenario
@@ -38,28 +41,48 @@ def _results(raw, wall_share: float) -> list[Result]:
     return out
 
 
+def _check_kind(controller: str | None) -> None:
+    if controller is not None and controller not in KINDS:
+        raise ScenarioError("controller", f"must be one of {', '.join(KINDS)}, not {controller!r}")
+
+
 def simulate_runs(
-    runs: Sequence[Resolved],
+    runs: Sequence[Resolved | Scenario],
     log_every: int = 0,
     parallel: bool | None = None,
     progress=None,
     plant: "Plant | None" = None,
 ) -> list[Result]:
-    """Simulate resolved runs, batching those that share a structure; results in input order.
+    """Simulate many runs, batching those that share a structure.
 
-    wall_time_s of each result is its batch's wall time divided by the runs in it. plant: a
-    plant written in Python (`ppcrl.engine.python_driver.Plant`) instead of the compiled
-    first-order model; the runs then go through the Python-level driver.
+    Parameters
+    ----------
+    runs : sequence of Scenario or Resolved
+        The runs (a Scenario runs its own controller.kind; `ppcrl.engine.setup.resolve`
+        gives a Resolved with another kind).
+    log_every : int
+        Log every n-th step (0: no time series).
+    parallel : bool, optional
+        Threads over tiles (default: when the batch is large enough).
+    plant : Plant, optional
+        A plant written in Python (`ppcrl.engine.python_driver.Plant`) instead of the
+        compiled first-order model; the runs then go through the Python-level driver.
+
+    Returns
+    -------
+    list of Result
+        In input order; wall_time_s of each is its batch's wall time divided by its runs.
     """
+    resolved = [resolve(r) if isinstance(r, Scenario) else r for r in runs]
     groups: dict[tuple, list[int]] = {}
-    for idx, r in enumerate(runs):
+    for idx, r in enumerate(resolved):
         groups.setdefault(structure_key(r), []).append(idx)
-    results: list[Result | None] = [None] * len(runs)
+    results: list[Result | None] = [None] * len(resolved)
     for idxs in groups.values():
         # runs with the same fault models next to each other: the fault pre-step's branches
         # then go the same way lane after lane (results do not depend on the order)
-        idxs.sort(key=lambda i: fault_signature(runs[i]))
-        batch = build_batch([runs[i] for i in idxs])
+        idxs.sort(key=lambda i: fault_signature(resolved[i]))
+        batch = build_batch([resolved[i] for i in idxs])
         if plant is None:
             raw = run_batch(batch, log_every=log_every, parallel=parallel, progress=progress)
         else:
@@ -72,16 +95,37 @@ def simulate_runs(
 
 
 def simulate(
-    scenario: Scenario,
+    scenario: "Scenario | str | Path",
     controller: str | None = None,
     log_every: int | None = None,
     plant: "Plant | None" = None,
 ) -> Result:
-    """Simulate one scenario (optionally with another controller variant) → Result.
+    """Simulate one scenario.
 
-    log_every: override of ``sim.log_every`` (0 disables the time series). plant: see
-    `simulate_runs`.
+    Parameters
+    ----------
+    scenario : Scenario, or a built-in name or TOML path
+        What to fly (a name or path is loaded with `ppcrl.load_scenario`).
+    controller : str, optional
+        Another controller variant: one of `ppcrl.core.kinds.KINDS` (a ScenarioError, a
+        ValueError, lists them otherwise).
+    log_every : int, optional
+        Override of ``sim.log_every`` (0 disables the time series).
+    plant : Plant, optional
+        See `simulate_runs`.
+
+    Returns
+    -------
+    Result
+        Metrics, time series, `to_pandas()`, `plot()`.
     """
+    if isinstance(scenario, str | Path):
+        from ppcrl.scenario.load import load_scenario
+
+        scenario = load_scenario(scenario)
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario, a name or a path, not {type(scenario)}")
+    _check_kind(controller)
     r = resolve(scenario, controller)
     every = scenario.sim.log_every if log_every is None else log_every
     return simulate_runs([r], log_every=every, plant=plant)[0]

@@ -24,6 +24,11 @@ class Block:
     path: str = ""  # fig: relative path
 
 
+def printed(x: Any) -> str:
+    """A value of the paper exactly as printed there (no rounding): 0.031613, 11.7."""
+    return "–" if x is None else repr(float(x)) if isinstance(x, float) else str(x)
+
+
 def g(x: Any, digits: int = 4) -> str:
     """A number for display: `digits` significant digits; '–' for None."""
     if x is None:
@@ -170,9 +175,9 @@ def _table3(results: dict[str, Any]) -> list[Block]:
                 g(cand["mse"]),
                 g(cand["rmse"]),
                 g(cand["mae"]),
-                g(p["mse"]) if p and n != "no-ppc-tuned" else "–",
-                g(p["rmse"]) if p and n != "no-ppc-tuned" else "–",
-                g(p["mae"]) if p and n != "no-ppc-tuned" else "–",
+                printed(p["mse"]) if p and n != "no-ppc-tuned" else "–",
+                printed(p["rmse"]) if p and n != "no-ppc-tuned" else "–",
+                printed(p["mae"]) if p and n != "no-ppc-tuned" else "–",
             ]
         )
     out = [
@@ -432,7 +437,7 @@ def _table2(results: dict[str, Any]) -> list[Block]:
                 g(c["k_c"]),
                 g(c["k_a"]),
                 "meets" if c["meets_condition_24"] else "**violates**",
-                g(c["paper_convergence_time_s"]),
+                printed(c["paper_convergence_time_s"]),
                 g(c["nominal"]["convergence_time_s"]),
                 pm(s["convergence_time_s"], 3),
                 c["paper_oscillation"],

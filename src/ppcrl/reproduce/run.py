@@ -12,13 +12,13 @@ Layout of the output directory (small enough to commit: no time series):
 
 import json
 import math
-import shutil
 import time
 from pathlib import Path
 from typing import Any
 
 from rich.console import Console
 
+from ppcrl import run_folder
 from ppcrl.reproduce import plots, report
 from ppcrl.reproduce.claims import evaluate_claims
 from ppcrl.reproduce.study import LABELS, StudyData, StudyPlan, run_study
@@ -50,11 +50,11 @@ def write_json(path: Path, data: Any) -> None:
 
 def write_figures(data: StudyData, fig_dir: Path) -> list[str]:
     """The nine figure analogues: Figs 3–7 from ppcrl.figures, 3d, 4d, 8, 9 from here."""
-    from ppcrl.figures import run_figures
+    from ppcrl.figures import save_figures
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     nom = data.nominal
-    paths = list(run_figures(nom["ppc-rl"], fig_dir))
+    paths = save_figures(nom["ppc-rl"], fig_dir)
     paths.append(
         plots.fig3d(nom["no-ppc"], nom["no-ppc-tuned"], fig_dir / "fig3d_z_error_no_ppc.png")
     )
@@ -83,17 +83,31 @@ def write_runs(data: StudyData, run_dir: Path) -> None:
 
 
 def run_reproduce(out: Path, quick: bool = False, console: Console | None = None) -> dict:
-    """Run the study into `out`; return the results dict (also written to results.json)."""
-    import ppcrl
+    """Run the study into `out`; return the results dict (also written to results.json).
 
+    `out` is new, empty or a previous ppcrl output (see `ppcrl.run_folder`); the study is
+    written beside it and moved in place at the end."""
     con = console or Console(quiet=True)
     t0 = time.perf_counter()
     plan = StudyPlan.quick_plan() if quick else StudyPlan.full()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for sub in ("figures", RUN_DIR):
-        if (out / sub).is_dir():
-            shutil.rmtree(out / sub)
+    final = Path(out)
+    spot = run_folder.reserve(final)  # new, empty or a previous ppcrl output only
+    out = spot.tmp
+    try:
+        res = _reproduce(plan, out, final, quick, con, t0)
+        run_folder.put_in_place(spot)
+    except BaseException:
+        run_folder.discard(spot)
+        raise
+    for c in res["claims"]:
+        con.print(f"  {c['verdict']:<14} {c['claim']}", markup=False, highlight=False)
+    return res
+
+
+def _reproduce(
+    plan: StudyPlan, out: Path, final: Path, quick: bool, con: Console, t0: float
+) -> dict:
+    import ppcrl
 
     def say(msg: str) -> None:
         con.print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", markup=False, highlight=False)
@@ -105,7 +119,7 @@ def run_reproduce(out: Path, quick: bool = False, console: Console | None = None
     write_runs(data, out / RUN_DIR)
     res["claims"] = evaluate_claims(res)
     res["meta"] = {
-        "command": "ppcrl reproduce" + (" --quick" if quick else "") + f" --out {out}",
+        "command": "ppcrl reproduce" + (" --quick" if quick else "") + f" --out {final}",
         "version": ppcrl.__version__,
         "runs": res["plan"]["runs"],
         "figures": [str(Path(p).relative_to(out)) for p in figs],
@@ -115,7 +129,5 @@ def run_reproduce(out: Path, quick: bool = False, console: Console | None = None
     blocks = report.build(res)
     (out / "report.md").write_text(report.to_markdown(blocks), encoding="utf-8")
     (out / "report.html").write_text(report.to_html(blocks, out), encoding="utf-8")
-    say(f"wrote {out / 'report.md'}, report.html, results.json, {len(figs)} figures")
-    for c in res["claims"]:
-        con.print(f"  {c['verdict']:<14} {c['claim']}", markup=False, highlight=False)
+    say(f"wrote {final / 'report.md'}, report.html, results.json, {len(figs)} figures")
     return res

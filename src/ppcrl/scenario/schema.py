@@ -275,6 +275,15 @@ class Followers(Strict):
         return self.pattern.count if self.pattern is not None else 0
 
 
+class Safety(Strict):
+    min_separation_m: float = Field(
+        1.0,
+        ge=0,
+        le=BIG,
+        description="closest two UAVs may come (m); `ppcrl run --strict` fails a run below it",
+    )
+
+
 class Origin(Strict):
     latitude_deg: float = Field(34.25, ge=-90, le=90)
     longitude_deg: float = Field(108.95, ge=-180, le=180)
@@ -307,6 +316,7 @@ class Scenario(Strict):
     actuators: Actuators = Field(default_factory=Actuators)
     faults: Faults = Field(default_factory=Faults)
     origin: Origin = Field(default_factory=Origin)
+    safety: Safety = Field(default_factory=Safety)
     followers: Followers
 
     @model_validator(mode="after")

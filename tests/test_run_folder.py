@@ -1,0 +1,195 @@
+"""Runs a user can trust: --out never touches what ppcrl did not write, the run folder says
+exactly what ran (and reruns to the same numbers), a verdict and --strict for scripts, and
+a notebook-style API."""
+
+import json
+import stat
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+import ppcrl
+from ppcrl.cli import app
+from ppcrl.core.kinds import KINDS
+from ppcrl.provenance import VOLATILE
+from ppcrl.run_folder import MARKER
+
+runner = CliRunner()
+QUICK = ["--no-figures", "--no-acmi", "--set", "sim.duration=2"]
+
+
+def _tree(root: Path) -> dict[str, bytes | None]:
+    return {
+        str(p.relative_to(root)): (None if p.is_dir() else p.read_bytes())
+        for p in sorted(root.rglob("*"))
+    }
+
+
+def _refused(args: list[str], root: Path, rule: str) -> None:
+    before = _tree(root)
+    res = runner.invoke(app, ["run", "paper", *QUICK, *args])
+    assert res.exit_code == 2, res.output
+    lines = res.output.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: --out: ") and rule in lines[0]
+    assert _tree(root) == before
+
+
+def test_out_never_replaces_what_ppcrl_did_not_write(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "analysis.py").write_text("print('mine')\n")
+    folder = work / "notes"
+    folder.mkdir()
+    (folder / "todo.txt").write_text("keep")
+    ro = work / "readonly"
+    ro.mkdir()
+    (ro / "data.csv").write_text("1,2\n")
+    ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    (work / "link").symlink_to(folder)
+    monkeypatch.chdir(work)
+    try:
+        _refused(["--out", "analysis.py"], tmp_path, "exists and is not a folder")
+        _refused(["--out", "notes"], tmp_path, "holds files ppcrl did not write")
+        _refused(["--out", "."], tmp_path, "is the working folder or holds it")
+        _refused(["--out", ".."], tmp_path, "is the working folder or holds it")
+        _refused(["--out", "readonly"], tmp_path, "holds files ppcrl did not write")
+        _refused(["--out", "link"], tmp_path, "is a symbolic link")
+    finally:
+        ro.chmod(stat.S_IRWXU)
+
+
+def test_a_previous_run_is_replaced_but_not_once_a_user_file_is_added(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert runner.invoke(app, ["run", "paper", *QUICK, "--out", str(out)]).exit_code == 0
+    listed = json.loads((out / MARKER).read_text())["files"]
+    assert {"metrics.json", "scenario.toml", "timeseries.parquet"} <= set(listed)
+    assert runner.invoke(app, ["run", "paper", *QUICK, "--out", str(out)]).exit_code == 0
+    (out / "my-notes.md").write_text("mine")
+    _refused(["--out", str(out)], tmp_path, "holds files ppcrl did not write")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert runner.invoke(app, ["run", "paper", *QUICK, "--out", str(empty)]).exit_code == 0
+    assert (empty / "metrics.json").is_file()
+
+
+def test_default_out_is_a_fresh_folder_per_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    for _ in range(2):
+        assert runner.invoke(app, ["run", "paper", *QUICK]).exit_code == 0
+    res = runner.invoke(app, ["run", "paper", *QUICK, "--controller", "no-rl"])
+    assert res.exit_code == 0 and "wrote runs/paper-no-rl-1" in res.output
+    names = sorted(p.name for p in (tmp_path / "runs").iterdir())
+    assert names == ["paper-no-rl-1", "paper-ppc-rl-1", "paper-ppc-rl-2"]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_run_folder_reruns_to_the_same_metrics(kind: str, tmp_path: Path) -> None:
+    first = tmp_path / "first"
+    args = ["--no-figures", "--no-acmi", "--set", "sim.duration=3", "--set", "sim.seed=4"]
+    res = runner.invoke(
+        app, ["run", "vee-manoeuvre", "--controller", kind, *args, "--out", str(first)]
+    )
+    assert res.exit_code in (0, 3), res.output
+    again = tmp_path / "again"
+    res2 = runner.invoke(app, ["run", str(first / "scenario.toml"), "--out", str(again)])
+    assert res2.exit_code == res.exit_code, res2.output
+    m1, m2 = (json.loads((d / "metrics.json").read_text()) for d in (first, again))
+    p1, p2 = m1.pop("provenance"), m2.pop("provenance")
+    assert p1["controller"] == p2["controller"] == kind and p1["seed"] == 4
+    assert {k: v for k, v in p1.items() if k not in VOLATILE} == {
+        k: v for k, v in p2.items() if k not in VOLATILE
+    }
+    m1.pop("wall_time_s", None), m2.pop("wall_time_s", None)
+    assert m1 == m2
+    assert f'kind = "{kind}"' in (first / "scenario.toml").read_text()
+
+
+def test_verdict_and_strict(tmp_path: Path) -> None:
+    ok = runner.invoke(app, ["run", "paper", "--strict", *QUICK[:2], "--out", str(tmp_path / "a")])
+    assert ok.exit_code == 0
+    assert ok.output.splitlines()[-1].startswith("verdict: funnel held (worst |ω|/ζ 0.916)")
+    bad = runner.invoke(
+        app,
+        [
+            "run",
+            "paper",
+            "--strict",
+            "--controller",
+            "no-ppc",
+            *QUICK[:2],
+            "--out",
+            str(tmp_path / "b"),
+        ],
+    )
+    assert bad.exit_code == 4, bad.output
+    assert "verdict: funnel LEFT" in bad.output
+    plain = runner.invoke(
+        app, ["run", "paper", "--controller", "no-ppc", *QUICK[:2], "--out", str(tmp_path / "c")]
+    )
+    assert plain.exit_code == 0  # without --strict the verdict is only reported
+
+
+def test_units_in_the_time_series(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert runner.invoke(app, ["run", "paper", *QUICK, "--out", str(out)]).exit_code == 0
+    units = json.loads(pq.read_schema(out / "timeseries.parquet").metadata[b"units"])
+    assert units["psi"] == "rad" and units["t"] == "s" and units["leader_v"] == "m/s"
+    assert set(units) == set(pq.read_schema(out / "timeseries.parquet").names)
+
+
+def test_notebook_style_api(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    res = ppcrl.simulate("paper")
+    figs = res.plot()
+    assert sorted(figs) == [
+        "fig3_position_errors",
+        "fig4_attitude_errors",
+        "fig5_weights",
+        "fig6_costs",
+        "fig7_adaptive",
+    ]
+    assert all(len(f.axes) >= 2 for f in figs.values())
+    assert not list(tmp_path.iterdir())  # nothing written
+    text = repr(res)
+    assert text.startswith("Result(scenario='paper', controller='ppc-rl'") and len(text) < 300
+    with pytest.raises(ValueError, match="controller: must be one of ppc-rl"):
+        ppcrl.simulate("paper", controller="ppcrl")
+    batch = ppcrl.simulate_runs([ppcrl.load_scenario("paper")], log_every=0)
+    assert batch[0].metrics["rmse"] == res.metrics["rmse"]
+
+
+def test_load_run_gives_back_the_result(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = ["run", "paper", "--controller", "no-rl", "--out", str(out), *QUICK]
+    assert runner.invoke(app, args).exit_code == 0
+    back = ppcrl.load_run(out)
+    direct = ppcrl.simulate(ppcrl.load_scenario("paper", ["sim.duration=2"]), controller="no-rl")
+    assert back.resolved.kind == "no-rl"
+    assert direct.log is not None and back.log is not None
+    np.testing.assert_array_equal(back.log, direct.log)
+    np.testing.assert_array_equal(back.leader_log, direct.leader_log)
+    assert back.metrics["rmse"] == direct.metrics["rmse"]
+
+
+def test_campaign_and_reproduce_refuse_a_foreign_folder(tmp_path: Path) -> None:
+    from ppcrl.campaign import run_campaign
+    from ppcrl.errors import ScenarioError
+    from ppcrl.reproduce import run_reproduce
+
+    folder = tmp_path / "mine"
+    (folder / "figures").mkdir(parents=True)
+    (folder / "figures" / "plot.png").write_bytes(b"mine")
+    (folder / "summary.md").write_text("mine")
+    before = _tree(tmp_path)
+    with pytest.raises(ScenarioError, match="holds files but no campaign"):
+        run_campaign("robustness", folder)
+    with pytest.raises(ScenarioError, match="holds files ppcrl did not write"):
+        run_reproduce(folder, quick=True)
+    assert _tree(tmp_path) == before
