@@ -165,3 +165,12 @@ def test_candidate_match_finds_the_matching_candidate() -> None:
     assert m["matching"] == ["norm_steady"] and m["closest"] == "norm_steady"
     assert m["candidates"]["norm_steady"]["worst_factor"] == pytest.approx(1.5)
     assert m["candidates"]["norm_steady"]["paper_order_on_mse"]
+
+
+def test_paper_values_appear_as_printed(quick_out: tuple[Path, float]) -> None:
+    md = (quick_out[0] / "report.md").read_text()
+    for value in ("0.000999", "0.031613", "0.009885", "0.030153", "0.173645", "0.129873"):
+        assert value in md
+    for value in ("0.002762", "0.052556", "0.028103", "| 11.7 |", "| 17.0 |", "| 8.8 |"):
+        assert value in md
+    assert "| 13.0 |" in md
