@@ -193,3 +193,27 @@ def test_campaign_and_reproduce_refuse_a_foreign_folder(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match="holds files ppcrl did not write"):
         run_reproduce(folder, quick=True)
     assert _tree(tmp_path) == before
+
+
+def test_bench_json_never_replaces_a_foreign_file(tmp_path: Path) -> None:
+    mine = tmp_path / "results.json"
+    mine.write_text('{"mine": true}\n')
+    res = runner.invoke(app, ["bench", "--quick", "--json", str(mine)])
+    assert res.exit_code == 2
+    assert res.output.strip() == f"error: --json: {mine} exists and is not a ppcrl bench file"
+    assert mine.read_text() == '{"mine": true}\n'
+
+
+def test_version_and_short_help() -> None:
+    res = runner.invoke(app, ["--version"])
+    assert res.exit_code == 0 and res.output.strip() == f"ppcrl {ppcrl.__version__}"
+    for cmd in (
+        ["run"],
+        ["validate"],
+        ["campaign"],
+        ["bench"],
+        ["reproduce"],
+        ["scenario", "show"],
+    ):
+        res = runner.invoke(app, [*cmd, "-h"])
+        assert res.exit_code == 0 and f"{cmd[-1]} [OPTIONS]" in res.output, cmd

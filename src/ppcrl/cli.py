@@ -60,6 +60,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
     help="Safe learning-based formation control of fixed-wing UAV swarms.",
 )
 scenario_app = typer.Typer(no_args_is_help=True, help="List and show scenarios.")
@@ -67,6 +68,26 @@ app.add_typer(scenario_app, name="scenario")
 
 console = Console(highlight=False)
 err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from ppcrl import __version__
+
+        print(f"ppcrl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="print the version and exit"
+        ),
+    ] = False,
+) -> None:
+    """Safe learning-based formation control of fixed-wing UAV swarms."""
 
 
 def fail(err: ScenarioError) -> typer.Exit:
@@ -184,12 +205,21 @@ def scenario_show(
 @app.command()
 def bench(
     quick: Annotated[bool, typer.Option("--quick", help="reduced set, under 30 s")] = False,
-    json_path: Annotated[Path | None, typer.Option("--json", help="write figures here")] = None,
+    json_path: Annotated[
+        Path | None,
+        typer.Option(
+            "--json",
+            help="also write every figure as JSON to this file (new, or a previous bench JSON)",
+        ),
+    ] = None,
 ) -> None:
     """Benchmark the engine against a naive loop and SciPy solve_ivp."""
     from ppcrl.bench import run_bench
 
-    run_bench(quick=quick, json_path=json_path, console=console)
+    try:
+        run_bench(quick=quick, json_path=json_path, console=console)
+    except ScenarioError as err:
+        raise fail(err) from None
 
 
 @app.command()

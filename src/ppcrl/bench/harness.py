@@ -385,5 +385,6 @@ def print_table(r: dict[str, Any], console: Console) -> None:
 
 
 def write_json(r: dict[str, Any], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(r, indent=2) + "\n")
+    from ppcrl.atomic import write_text
+
+    write_text(path, json.dumps(r, indent=2) + "\n")
