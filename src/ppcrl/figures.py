@@ -27,9 +27,25 @@ def uav_lines(
     ax.grid(alpha=0.3)
 
 
+#: samples drawn per line at most (an 880-pixel-wide axis shows no more)
+MAX_POINTS = 2000
+
+
+def _drawn(res: "Result") -> np.ndarray:
+    """Indices of the samples drawn: the finite ones, evenly thinned to MAX_POINTS (the
+    last kept)."""
+    idx = np.flatnonzero(res.finite)
+    if idx.size <= MAX_POINTS:
+        return idx
+    step = -(-idx.size // MAX_POINTS)
+    return np.unique(np.append(idx[::step], idx[-1]))
+
+
 def _finish(fig: Figure) -> Figure:
+    """Margins fixed in inches (no layout engine: it draws every figure twice)."""
     FigureCanvasAgg(fig)
-    fig.tight_layout()
+    h = fig.get_figheight()
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.55 / h, top=1 - 0.5 / h, hspace=0.35)
     return fig
 
 
@@ -42,7 +58,7 @@ def _grid(n: int, title: str, height: float = 2.4) -> tuple[Figure, list]:
 
 def fig3_position_errors(res: "Result") -> Figure:
     """Fig. 3: ω on x, y, z for each UAV inside ±ζ (dashed)."""
-    t, keep = res.t, res.finite
+    t, keep = res.t, _drawn(res)
     fig, axes = _grid(3, f"Position errors and funnels ({res.resolved.kind})")
     for ax, axis in zip(axes, "xyz", strict=True):
         w, z = res.series(f"omega_{axis}"), res.series(f"zeta_{axis}")
@@ -56,7 +72,7 @@ def fig3_position_errors(res: "Result") -> Figure:
 
 def fig4_attitude_errors(res: "Result") -> Figure:
     """Fig. 4: speed, course and pitch errors relative to the leader."""
-    t, keep = res.t, res.finite
+    t, keep = res.t, _drawn(res)
     att = res.attitude_errors()
     fig, axes = _grid(3, "Speed, course and pitch errors relative to the leader")
     rows = (
@@ -73,7 +89,7 @@ def fig4_attitude_errors(res: "Result") -> Figure:
 
 def fig5_weights(res: "Result") -> Figure:
     """Fig. 5: actor and critic weights (per node, mean over the three outputs)."""
-    t, keep = res.t, res.finite
+    t, keep = res.t, _drawn(res)
     fig, axes = _grid(2, "Actor (a) and critic (b) weights", height=3.0)
     for ax, pre, name in ((axes[0], "wa", "actor"), (axes[1], "wc", "critic")):
         for i in _uavs(res.resolved.count)[:4]:
@@ -93,7 +109,7 @@ def fig5_weights(res: "Result") -> Figure:
 
 
 def _per_uav(res: "Result", name: str, label: str, title: str, log: bool = False) -> Figure:
-    t, keep = res.t, res.finite
+    t, keep = res.t, _drawn(res)
     y = res.series(name)
     idx = _uavs(y.shape[1])[:4]
     fig, axes = _grid(len(idx), title, height=2.0)
