@@ -217,3 +217,52 @@ def test_version_and_short_help() -> None:
     ):
         res = runner.invoke(app, [*cmd, "-h"])
         assert res.exit_code == 0 and f"{cmd[-1]} [OPTIONS]" in res.output, cmd
+
+
+def test_suspicious_but_legal_input_warns_one_line_each(tmp_path: Path) -> None:
+    res = runner.invoke(
+        app,
+        [
+            *("validate", "paper", "--set", "leader.speed=100.0"),
+            *("--set", "leader.course_deg=1.5708", "--set", "origin.altitude_m=-600.0"),
+        ],
+    )
+    assert res.exit_code == 0
+    warnings = [line for line in res.output.splitlines() if line.startswith("warning: ")]
+    assert [w.split(":")[1].strip() for w in warnings] == [
+        "leader.speed",
+        "leader.course_deg",
+        "leader.position",
+    ]
+    assert "warning" not in runner.invoke(app, ["validate", "paper"]).output
+    args = ["run", "paper", "--no-figures", "--acmi-rate", "500", "--set", "sim.duration=1"]
+    capped = runner.invoke(app, [*args, "--out", str(tmp_path / "r")])
+    assert capped.exit_code == 0
+    assert "warning: --acmi-rate: 500 frames/s is capped at 100" in capped.output
+
+
+def test_unset_runs_paper_from_seeded_draws(tmp_path: Path) -> None:
+    rmse = set()
+    for seed in (0, 1):
+        args = ["--unset", "followers.uavs.*.initial_error", "--set", f"sim.seed={seed}"]
+        args += [
+            "--set",
+            "followers.initial_error_fraction=0.9",
+            "--out",
+            str(tmp_path / str(seed)),
+        ]
+        assert runner.invoke(app, ["run", "paper", *QUICK, *args]).exit_code == 0
+        rmse.add(json.loads((tmp_path / str(seed) / "metrics.json").read_text())["rmse"])
+    assert len(rmse) == 2  # the seed now matters
+    bad = runner.invoke(app, ["validate", "paper", "--unset", "nope.x"])
+    assert (
+        bad.exit_code == 2
+        and bad.output.strip() == "error: --unset: 'nope.x' is not in the scenario"
+    )
+
+
+def test_an_unknown_key_is_named_first(tmp_path: Path) -> None:
+    typo = tmp_path / "typo.toml"
+    typo.write_text('name = "t"\n[[follower.uavs]]\noffset = [20.0, 0.0, 0.0]\n')
+    res = runner.invoke(app, ["validate", str(typo)])
+    assert res.output.strip() == "error: follower: unknown key (not part of the schema)"

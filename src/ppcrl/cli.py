@@ -90,6 +90,12 @@ def _main(
     """Safe learning-based formation control of fixed-wing UAV swarms."""
 
 
+def warn(lines: list[str]) -> None:
+    """Each suspicious-but-legal finding as one line 'warning: field: text' on stderr."""
+    for line in lines:
+        err_console.print(f"warning: {printable(line)}", markup=False)
+
+
 def fail(err: ScenarioError) -> typer.Exit:
     """Print one line 'error: field: rule' on stderr and return the exit for bad input."""
     err_console.print(f"error: {printable(str(err))}", markup=False)
@@ -109,6 +115,10 @@ def run(
     ] = None,
     controller: Annotated[str | None, typer.Option("--controller", help=KIND_HELP)] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+    unset: Annotated[
+        list[str] | None,
+        typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
+    ] = None,
     strict: Annotated[
         bool,
         typer.Option(
@@ -138,6 +148,8 @@ def run(
             overrides=set_ or [],
             options=opts,
             console=console,
+            unset=unset or [],
+            on_warning=warn,
         )
     except ScenarioError as err:
         raise fail(err) from None
@@ -158,6 +170,10 @@ def validate(
     file: Annotated[str, typer.Argument(help="scenario TOML file or name")],
     controller: Annotated[str | None, typer.Option("--controller", help=KIND_HELP)] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+    unset: Annotated[
+        list[str] | None,
+        typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
+    ] = None,
 ) -> None:
     """Validate a scenario; print 'ok' or one line naming the field and the rule.
 
@@ -167,9 +183,12 @@ def validate(
     from ppcrl.output import prepare
 
     try:
-        sc, est = prepare(file, controller, set_ or [])
+        sc, est = prepare(file, controller, set_ or [], unset=unset or [])
     except ScenarioError as err:
         raise fail(err) from None
+    from ppcrl.scenario.suspicious import suspicious
+
+    warn(suspicious(sc))
     console.print(
         f"ok: {sc.name} ({sc.followers.count()} followers, {est.steps} steps, about "
         f"{size(est.bytes)})",
@@ -191,12 +210,16 @@ def scenario_list() -> None:
 def scenario_show(
     name: Annotated[str, typer.Argument(help="built-in name or TOML file")],
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+    unset: Annotated[
+        list[str] | None,
+        typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
+    ] = None,
 ) -> None:
     """Print the full resolved TOML of a scenario, every default written out."""
     from ppcrl.scenario import load_scenario, scenario_toml
 
     try:
-        sc = load_scenario(name, set_ or [])
+        sc = load_scenario(name, set_ or [], unset or [])
     except ScenarioError as err:
         raise fail(err) from None
     typer.echo(scenario_toml(sc), nl=False)

@@ -6,6 +6,7 @@ so invalid input leaves nothing behind and a reader never sees a half-written DI
 
 import json
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from ppcrl.result import Result
 from ppcrl.scenario import load_scenario, scenario_toml
 from ppcrl.scenario.load import Overrides
 from ppcrl.scenario.schema import Scenario
+from ppcrl.scenario.suspicious import suspicious
 
 
 @dataclass(frozen=True)
@@ -236,6 +238,7 @@ def prepare(
     controller: str | None = None,
     overrides: Overrides = None,
     options: RunOptions | None = None,
+    unset: Sequence[str] = (),
 ) -> tuple[Scenario, Estimate]:
     """Everything `ppcrl run` checks before it starts, writing nothing: the options, the
     scenario (schema, funnel, resolution) and the memory pre-flight. `ppcrl validate` runs
@@ -245,7 +248,7 @@ def prepare(
         raise ScenarioError("--controller", f"must be one of {', '.join(KINDS)}")
     if not (math.isfinite(opts.acmi_rate_hz) and opts.acmi_rate_hz > 0):
         raise ScenarioError("--acmi-rate", "must be > 0 and finite")
-    scenario = load_scenario(name_or_path, overrides)
+    scenario = load_scenario(name_or_path, overrides, unset)
     if opts.acmi and opts.acmi_rate_hz * scenario.sim.duration < 1:
         raise ScenarioError(
             "--acmi-rate",
@@ -269,6 +272,8 @@ def run_to_dir(
     overrides: Overrides = None,
     options: RunOptions | None = None,
     console: Console | None = None,
+    unset: Sequence[str] = (),
+    on_warning: Callable[[list[str]], None] | None = None,
 ) -> dict[str, Any]:
     """Load, simulate and write DIR (metrics.json, scenario.toml, time series, figures, ACMI).
 
@@ -280,7 +285,9 @@ def run_to_dir(
     nothing of its own behind.
     """
     opts = options or RunOptions()
-    scenario, est = prepare(name_or_path, controller, overrides, opts)
+    scenario, est = prepare(name_or_path, controller, overrides, opts, unset)
+    if on_warning is not None:
+        on_warning(suspicious(scenario, opts.acmi_rate_hz if opts.acmi else None))
     kind = controller or scenario.controller.kind
     if kind != scenario.controller.kind:  # what ran, so DIR/scenario.toml reruns it
         scenario = with_controller(scenario, kind)

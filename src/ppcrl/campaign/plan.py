@@ -20,40 +20,10 @@ import numpy as np
 
 from ppcrl.campaign.spec import CampaignSpec, Vary
 from ppcrl.errors import ScenarioError
-from ppcrl.scenario.load import apply_overrides, builtin_names, raw_scenario, validate
+from ppcrl.scenario.load import apply_overrides, builtin_names, raw_scenario, unset_path, validate
 
 FORMAT = 1
 UNKNOWN_KEY = "unknown key (not part of the schema)"
-
-
-def _unset(raw: dict[str, Any], path: str, where: str) -> None:
-    """Delete a dotted path ('*' matches every item of a list) from raw, in place."""
-    parts = path.split(".")
-    if not all(parts):
-        raise ScenarioError(where, f"'{path}' has an empty part")
-
-    def walk(node: Any, depth: int) -> int:
-        part = parts[depth]
-        last = depth == len(parts) - 1
-        if isinstance(node, list):
-            if part == "*":
-                idxs = range(len(node))
-            elif part.isdigit() and int(part) < len(node):
-                idxs = range(int(part), int(part) + 1)
-            else:
-                return 0
-            if last:
-                raise ScenarioError(where, f"'{path}' names a list item; unset a field")
-            return sum(walk(node[i], depth + 1) for i in idxs)
-        if not isinstance(node, dict) or part not in node:
-            return 0
-        if last:
-            del node[part]
-            return 1
-        return walk(node[part], depth + 1)
-
-    if walk(raw, 0) == 0:
-        raise ScenarioError(where, f"'{path}' is not in the base scenario")
 
 
 def _label_value(value: Any) -> str:
@@ -190,7 +160,7 @@ def prepare(spec: CampaignSpec, spec_dir: Path | None) -> Plan:
     base = raw_scenario(scen)
     validate(base)  # the base file itself must be valid (its own errors, unchanged)
     for n, path in enumerate(spec.unset):
-        _unset(base, path, f"unset.{n}")
+        unset_path(base, path, f"unset.{n}")
     try:
         base = apply_overrides(base, spec.set_)
         _check_scenario(base)

@@ -141,6 +141,9 @@ def format_validation_error(
 ) -> ScenarioError:
     """The first pydantic error as 'dotted.field: rule' (one line); `top` for the root."""
     errors = err.errors()
+    # an unknown key first: a typo ([[follower.uavs]]) explains the errors it causes
+    unknown = [e for e in errors if e["type"] == "extra_forbidden"]
+    errors = unknown or errors
     field = _field(errors[0]["loc"])
     # a union reports one error per member: the deepest one is about the value given
     same = [e for e in errors if _field(e["loc"])[: len(field)] == field]
@@ -179,15 +182,52 @@ def validate(raw: Mapping[str, Any]) -> Scenario:
         raise format_validation_error(err) from None
 
 
-def load_scenario(name_or_path: str | Path, overrides: Overrides = None) -> Scenario:
+def unset_path(raw: dict[str, Any], path: str, where: str) -> None:
+    """Delete a dotted path ('*' matches every item of a list) from raw, in place."""
+    parts = path.split(".")
+    if not all(parts):
+        raise ScenarioError(where, f"'{path}' has an empty part")
+
+    def walk(node: Any, depth: int) -> int:
+        part = parts[depth]
+        last = depth == len(parts) - 1
+        if isinstance(node, list):
+            if part == "*":
+                idxs = range(len(node))
+            elif part.isdigit() and int(part) < len(node):
+                idxs = range(int(part), int(part) + 1)
+            else:
+                return 0
+            if last:
+                raise ScenarioError(where, f"'{path}' names a list item; unset a field")
+            return sum(walk(node[i], depth + 1) for i in idxs)
+        if not isinstance(node, dict) or part not in node:
+            return 0
+        if last:
+            del node[part]
+            return 1
+        return walk(node[part], depth + 1)
+
+    if walk(raw, 0) == 0:
+        raise ScenarioError(where, f"'{path}' is not in the scenario")
+
+
+def load_scenario(
+    name_or_path: str | Path, overrides: Overrides = None, unset: Sequence[str] = ()
+) -> Scenario:
     """Load a built-in scenario by name or a TOML file, apply dotted overrides, validate.
 
+    unset: dotted paths deleted first ('*' for every list item), e.g.
+    'followers.uavs.*.initial_error' so that the initial errors are drawn from the seed.
     Also checks that the initial errors lie inside the funnel (see
     `ppcrl.engine.setup.resolve`), so an inconsistent scenario fails here.
     """
     from ppcrl.engine.setup import resolve  # local: setup imports this module's types
 
-    scenario = validate(apply_overrides(raw_scenario(name_or_path), overrides))
+    raw = _plain_copy(raw_scenario(name_or_path))
+    for path in unset:
+        unset_path(raw, path, "--unset")
+    scenario = validate(apply_overrides(raw, overrides))
     resolve(scenario)
     return scenario
 

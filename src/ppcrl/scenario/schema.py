@@ -324,7 +324,10 @@ class Scenario(Strict):
         n = self.followers.count()
         for loss in self.faults.loss:
             if loss.uav >= n:
-                raise ValueError(f"faults.loss uav {loss.uav} does not exist ({n} followers)")
+                raise ValueError(
+                    f"faults.loss uav {loss.uav} does not exist: uav counts from 0, so 0–{n - 1} "
+                    f"for {n} followers (figures and tables call uav 0 'UAV 1')"
+                )
         nodes = self.controller.rbf.nodes
         items = self.followers.uavs or []
         for idx, f in enumerate(items):
