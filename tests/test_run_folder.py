@@ -266,3 +266,68 @@ def test_an_unknown_key_is_named_first(tmp_path: Path) -> None:
     typo.write_text('name = "t"\n[[follower.uavs]]\noffset = [20.0, 0.0, 0.0]\n')
     res = runner.invoke(app, ["validate", str(typo)])
     assert res.output.strip() == "error: follower: unknown key (not part of the schema)"
+
+
+def test_annotated_show_loads_back_and_every_field_is_described() -> None:
+    import tomllib
+
+    from pydantic import BaseModel
+
+    from ppcrl.scenario import schema
+    from ppcrl.scenario.load import validate
+
+    res = runner.invoke(app, ["scenario", "show", "vee-manoeuvre", "--annotated"])
+    assert res.exit_code == 0
+    assert "# autopilot rates η of (2) for speed, course, pitch (1/s)\neta = " in res.output
+    assert "# horizon (s); > 0, ≤ 36000\nduration = 60.0" in res.output
+    assert validate(tomllib.loads(res.output)) == ppcrl.load_scenario("vee-manoeuvre")
+    for name in dir(schema):
+        cls = getattr(schema, name)
+        if isinstance(cls, type) and issubclass(cls, BaseModel) and cls is not schema.Strict:
+            for field, info in cls.model_fields.items():
+                sub = isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel)
+                assert sub or info.description, f"{name}.{field} has no description"
+    js = json.loads(runner.invoke(app, ["scenario", "schema"]).output)
+    assert js["title"] == "Scenario" and "followers" in js["required"]
+
+
+def test_plot_redraws_a_run_folder(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert runner.invoke(app, ["run", "paper", *QUICK, "--out", str(out)]).exit_code == 0
+    assert not (out / "figures").exists()
+    res = runner.invoke(app, ["plot", str(out)])
+    assert res.exit_code == 0, res.output
+    assert (out / "figures" / "fig3_position_errors.png").is_file()
+    assert (out / "trajectories_3d.html").is_file()
+    from ppcrl.run_folder import ours
+
+    assert ours(out)  # still a ppcrl run folder: a later run may replace it
+    bad = runner.invoke(app, ["plot", str(tmp_path)])
+    assert bad.exit_code == 2 and "is not a ppcrl run folder" in bad.output
+
+
+def test_the_3d_view_has_one_scale_on_every_axis(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    import ppcrl.views3d as v
+
+    seen: list[Figure] = []
+    real = Figure.savefig
+
+    def keep(self: Figure, *args: object, **kwargs: object) -> None:
+        seen.append(self)
+        real(self, *args, **kwargs)
+
+    t = np.linspace(0, 10, 50)
+    pos = np.zeros((50, 2, 3))
+    pos[:, 0, 0] = 50 * t  # 500 m north
+    pos[:, 1, 0] = 50 * t + 10
+    pos[:, 1, 2] = 3 * t / 10  # a 3 m climb
+    try:
+        Figure.savefig = keep  # type: ignore[method-assign]
+        v.plot_trajectories_png(tmp_path / "x.png", t=t, positions=pos, names=["L", "F"])
+    finally:
+        Figure.savefig = real  # type: ignore[method-assign]
+    ax = seen[0].axes[0]
+    spans = [np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()), np.ptp(ax.get_zlim())]  # type: ignore[attr-defined]
+    assert max(spans) == pytest.approx(min(spans))

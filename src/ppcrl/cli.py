@@ -210,6 +210,9 @@ def scenario_list() -> None:
 def scenario_show(
     name: Annotated[str, typer.Argument(help="built-in name or TOML file")],
     set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+    annotated: Annotated[
+        bool, typer.Option("--annotated", help="each field's unit and rule as a comment")
+    ] = False,
     unset: Annotated[
         list[str] | None,
         typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
@@ -217,12 +220,37 @@ def scenario_show(
 ) -> None:
     """Print the full resolved TOML of a scenario, every default written out."""
     from ppcrl.scenario import load_scenario, scenario_toml
+    from ppcrl.scenario.annotated import annotated_toml
 
     try:
         sc = load_scenario(name, set_ or [], unset or [])
     except ScenarioError as err:
         raise fail(err) from None
-    typer.echo(scenario_toml(sc), nl=False)
+    typer.echo(annotated_toml(sc) if annotated else scenario_toml(sc), nl=False)
+
+
+@scenario_app.command("schema")
+def scenario_schema() -> None:
+    """Print the scenario schema as JSON Schema (for editors that validate TOML with it)."""
+    import json
+
+    from ppcrl.scenario.schema import Scenario
+
+    typer.echo(json.dumps(Scenario.model_json_schema(), indent=2, ensure_ascii=False))
+
+
+@app.command()
+def plot(
+    run_dir: Annotated[Path, typer.Argument(help="a run folder written by ppcrl run")],
+) -> None:
+    """Redraw a run folder's figures and 3-D views from its time series."""
+    from ppcrl.output import redraw
+
+    try:
+        written = redraw(run_dir)
+    except ScenarioError as err:
+        raise fail(err) from None
+    console.print(f"wrote {len(written)} figures in {printable(str(run_dir))}", markup=False)
 
 
 @app.command()

@@ -84,10 +84,13 @@ def plot_trajectories_png(
     ax.set_ylabel("North (m)")
     ax.set_zlabel("Up (m)")
     lo, hi = np.nanmin(enu, axis=(0, 1)), np.nanmax(enu, axis=(0, 1))
-    pad = np.maximum(0.05 * (hi - lo), 1.0)
-    ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
-    ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
-    ax.set_zlim(lo[2] - pad[2], hi[2] + pad[2])
+    # one scale on all three axes, so that a 3 m climb does not look like a dive
+    half = max(0.525 * float(np.max(hi - lo)), 1.0)
+    mid = (lo + hi) / 2
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
     ax.set_title(_title(n_followers, len(shown)), fontsize=10)
     handles, _ = ax.get_legend_handles_labels()
     handles += _legend_proxies(many, snapshots > 0, len(shown))
@@ -203,10 +206,6 @@ def write_trajectories_html(
         "label": "Pause",
         "args": [[None], {"mode": "immediate", "frame": redraw}],
     }
-    drawn = enu[:, [leader, *shown]].reshape(-1, 3)
-    span = np.maximum(np.nanmax(drawn, axis=0) - np.nanmin(drawn, axis=0), 1.0)
-    ratio = span / span.max()
-    ratio[2] = max(ratio[2], 0.25)  # keep a flat formation readable
     fig = go.Figure(data=traces, frames=frames)
     fig.update_layout(
         title=_title(n_followers, len(shown)),
@@ -214,8 +213,7 @@ def write_trajectories_html(
             "xaxis_title": "East (m)",
             "yaxis_title": "North (m)",
             "zaxis_title": "Up (m)",
-            "aspectmode": "manual",
-            "aspectratio": dict(zip("xyz", ratio.tolist(), strict=True)),
+            "aspectmode": "data",  # one scale on all three axes
         },
         sliders=[{"steps": steps, "currentvalue": {"prefix": "t = ", "suffix": " s"}}],
         updatemenus=[{"type": "buttons", "buttons": [play, pause], "x": 0.0, "y": 0.0}],

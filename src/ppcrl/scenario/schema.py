@@ -79,13 +79,17 @@ class Segment(Strict):
 
 
 class Leader(Strict):
-    position: Vec3 = [30.0, 0.0, 500.0]
+    position: Vec3 = Field(
+        [30.0, 0.0, 500.0], description="initial position (m; x north, y east, z up)"
+    )
     speed: float = Field(8.0, gt=0, le=BIG, description="initial speed (m/s)")
-    course_deg: Angle = 0.0
-    pitch_deg: float = Field(0.0, ge=-30, le=30)
+    course_deg: Angle = Field(0.0, description="initial course (deg, clockwise from north)")
+    pitch_deg: float = Field(0.0, ge=-30, le=30, description="initial pitch (deg, nose up)")
     speed_rate: float = Field(0.5, gt=0, description="speed-hold rate towards targets (1/s)")
     pitch_rate: float = Field(1.0, gt=0, description="pitch-hold rate towards targets (1/s)")
-    segments: list[Segment] = Field(default_factory=list)
+    segments: list[Segment] = Field(
+        default_factory=list, description="legs of the path, each from its start time on"
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> "Leader":
@@ -96,8 +100,13 @@ class Leader(Strict):
 
 
 class Autopilot(Strict):
-    eta: PosVec3 = [1.0, 10.0, 10.0]
-    delta_eta_range: NonNegVec3 = [0.0, 0.0, 0.0]
+    eta: PosVec3 = Field(
+        [1.0, 10.0, 10.0],
+        description="autopilot rates η of (2) for speed, course, pitch (1/s)",
+    )
+    delta_eta_range: NonNegVec3 = Field(
+        [0.0, 0.0, 0.0], description="model uncertainty: Δη drawn per UAV in ±this (1/s)"
+    )
 
     @model_validator(mode="after")
     def _positive(self) -> "Autopilot":
@@ -112,7 +121,9 @@ class Funnel(Strict):
     mu_inf: float = Field(0.2, gt=0, description="steady bound μ∞ (m)")
     rho: float = Field(0.5, ge=0, description="decay rate ρ (1/s)")
     size_from_initial: bool = Field(False, description="μ₀ per UAV/axis ≥ margin·|ω(0)|")
-    initial_margin: float = Field(1.25, gt=1)
+    initial_margin: float = Field(
+        1.25, gt=1, description="margin of size_from_initial: μ₀ ≥ margin·|ω(0)|"
+    )
 
     @model_validator(mode="after")
     def _order(self) -> "Funnel":
@@ -123,7 +134,7 @@ class Funnel(Strict):
 
 
 class Rbf(Strict):
-    nodes: int = Field(7, ge=1, le=64)
+    nodes: int = Field(7, ge=1, le=64, description="RBF nodes L")
     spacing: float = Field(1.0, gt=0, description="diagonal centres (j − (L+1)/2)·spacing")
     centres: list[Vec3] | None = Field(None, description="explicit centres, one per node")
     width: Num | list[Annotated[float, Field(gt=0, le=BIG)]] = Field(2.0, description="b_j")
@@ -140,16 +151,16 @@ class Rbf(Strict):
 
 
 class Controller(Strict):
-    kind: ControllerKind = "ppc-rl"
+    kind: ControllerKind = Field("ppc-rl", description="ppc-rl | no-rl | no-ppc | literal")
     c: float = Field(0.4, gt=0, description="feedback gain c of (15); see docs/design.md")
-    a: float = Field(2.0, gt=0)
-    b: float = Field(0.5, ge=0)
-    k_c: float = Field(0.8, gt=0)
-    k_a: float = Field(1.0, gt=0)
+    a: float = Field(2.0, gt=0, description="constant a of the adaptive law (28)")
+    b: float = Field(0.5, ge=0, description="decay b of (28): dΨ̂/dt = −bΨ̂ + … (1/s)")
+    k_c: float = Field(0.8, gt=0, description="critic learning gain k_c of (21)")
+    k_a: float = Field(1.0, gt=0, description="actor learning gain k_a of (23)")
     k_v: float = Field(5.0, gt=0, description="speed overdrive of v*")
-    psi_hat0: float = Field(0.0, ge=0)
+    psi_hat0: float = Field(0.0, ge=0, description="initial Ψ̂ of (28)")
     allow_gain_violation: bool = Field(False, description="run gains that break (24)")
-    rbf: Rbf = Field(default_factory=Rbf)
+    rbf: Rbf = Field(default_factory=Rbf, description="the RBF network of critic and actor")
 
     @model_validator(mode="after")
     def _gain_condition(self) -> "Controller":
@@ -166,7 +177,7 @@ class Controller(Strict):
 class Envelope(Strict):
     speed_min: float = Field(3.0, gt=0, description="m/s")
     speed_max: float = Field(60.0, gt=0, description="m/s")
-    pitch_max_deg: float = Field(20.0, gt=0, le=60)
+    pitch_max_deg: float = Field(20.0, gt=0, le=60, description="|θ*| limit (deg)")
     along_min: float = Field(0.6, gt=0, le=1, description="× v_r, commanded along-track")
     along_max: float = Field(1.5, ge=1, description="× v_r")
     cross: float = Field(0.5, gt=0, description="cross-track correction limit (× v_r)")
@@ -180,64 +191,74 @@ class Envelope(Strict):
 
 
 class Disturbance(Strict):
-    kind: Literal["none", "constant", "sinusoidal", "random"] = "none"
-    amplitude: NonNegVec3 = [0.0, 0.0, 0.0]
+    kind: Literal["none", "constant", "sinusoidal", "random"] = Field(
+        "none", description="the additive disturbance l(t) of (1) on v, ψ, θ"
+    )
+    amplitude: NonNegVec3 = Field([0.0, 0.0, 0.0], description="its size per channel")
     frequency_hz: float = Field(0.1, gt=0, description="sinusoidal frequency")
     frequency_range_hz: Annotated[
         list[Annotated[float, Field(gt=0)]], Field(min_length=2, max_length=2)
-    ] = [0.02, 0.5]
+    ] = Field([0.02, 0.5], description="random: frequencies drawn in [low, high] (Hz)")
 
 
 class Wind(Strict):
-    constant: Vec3 = [0.0, 0.0, 0.0]
-    gust_amplitude: NonNegVec3 = [0.0, 0.0, 0.0]
-    gust_frequency_hz: float = Field(0.2, gt=0)
-    turbulence_sigma: NonNegVec3 = [0.0, 0.0, 0.0]
+    constant: Vec3 = Field(
+        [0.0, 0.0, 0.0],
+        description="steady wind velocity (m/s; x north, y east, z up): the air moves this way",
+    )
+    gust_amplitude: NonNegVec3 = Field([0.0, 0.0, 0.0], description="sinusoidal gust (m/s)")
+    gust_frequency_hz: float = Field(0.2, gt=0, description="gust frequency (Hz)")
+    turbulence_sigma: NonNegVec3 = Field(
+        [0.0, 0.0, 0.0], description="turbulence standard deviation per axis (m/s)"
+    )
     turbulence_tau_s: float = Field(2.0, gt=0, description="first-order (Dryden-style) filter")
 
 
 class Sensors(Strict):
-    noise_sigma_m: float = Field(0.0, ge=0)
-    bias_m: Vec3 = [0.0, 0.0, 0.0]
-    drift_sigma_m: float = Field(0.0, ge=0)
-    drift_tau_s: float = Field(60.0, gt=0)
-    delay_s: float = Field(0.0, ge=0, le=10)
+    noise_sigma_m: float = Field(0.0, ge=0, description="white position noise, σ (m)")
+    bias_m: Vec3 = Field([0.0, 0.0, 0.0], description="constant position bias (m; x, y, z)")
+    drift_sigma_m: float = Field(0.0, ge=0, description="random-walk drift, steady σ (m)")
+    drift_tau_s: float = Field(60.0, gt=0, description="drift correlation time (s)")
+    delay_s: float = Field(0.0, ge=0, le=10, description="measurement delay (s)")
 
 
 class Link(Strict):
     delay_s: float = Field(0.0, ge=0, le=10, description="leader-state delay")
-    loss_probability: Prob = 0.0
+    loss_probability: Prob = Field(0.0, description="chance a leader packet is lost")
     extrapolate: bool = Field(False, description="dead-reckon a held packet")
 
 
 class Actuators(Strict):
-    speed_min: float = Field(0.0, ge=0, le=BIG)
-    speed_max: Limit = Inf
-    pitch_max_deg: float = Field(90.0, gt=0, le=90)
+    speed_min: float = Field(0.0, ge=0, le=BIG, description="least commanded speed (m/s)")
+    speed_max: Limit = Field(Inf, description="largest commanded speed (m/s; inf: none)")
+    pitch_max_deg: float = Field(90.0, gt=0, le=90, description="|θ*| limit (deg)")
     speed_rate: Limit = Field(Inf, description="|dv*/dt| limit (m/s²)")
-    course_rate_deg_s: Limit = Inf
-    pitch_rate_deg_s: Limit = Inf
+    course_rate_deg_s: Limit = Field(Inf, description="|dψ*/dt| limit (deg/s; inf: none)")
+    pitch_rate_deg_s: Limit = Field(Inf, description="|dθ*/dt| limit (deg/s; inf: none)")
 
 
 class Loss(Strict):
     uav: int = Field(ge=0, le=INT_MAX, description="follower index (0-based)")
-    time_s: float = Field(ge=0, le=36000)
+    time_s: float = Field(ge=0, le=36000, description="when it is lost (s)")
 
 
 class Faults(Strict):
-    loss: list[Loss] = Field(default_factory=list)
+    loss: list[Loss] = Field(default_factory=list, description="followers lost mid-run")
 
 
 class Follower(Strict):
-    offset: Vec3
+    offset: Vec3 = Field(
+        description="slot relative to the leader (m; x north, y east, z up, fixed in the earth "
+        "frame)"
+    )
     position: Vec3 | None = Field(None, description="absolute initial position (m)")
     initial_error: Vec3 | None = Field(None, description="ω(0) (m)")
     speed: float | None = Field(None, gt=0, le=BIG, description="default: the leader's")
-    course_deg: Angle | None = None
-    pitch_deg: Pitch | None = None
-    critic_w0: Num | list[Num] = 0.7
-    actor_w0: Num | list[Num] = 0.6
-    delta_eta: Vec3 | None = None
+    course_deg: Angle | None = Field(None, description="initial course (deg; the leader's)")
+    pitch_deg: Pitch | None = Field(None, description="initial pitch (deg; the leader's)")
+    critic_w0: Num | list[Num] = Field(0.7, description="initial critic weights (one or L)")
+    actor_w0: Num | list[Num] = Field(0.6, description="initial actor weights (one or L)")
+    delta_eta: Vec3 | None = Field(None, description="this UAV's Δη (1/s; default: drawn)")
 
     @model_validator(mode="after")
     def _one_start(self) -> "Follower":
@@ -247,16 +268,16 @@ class Follower(Strict):
 
 
 class Pattern(Strict):
-    kind: Literal["line", "vee", "grid"]
-    count: int = Field(ge=1, le=10_000_000)
-    spacing: float = Field(gt=0, le=BIG, description="m")
-    critic_w0: Num | list[Num] = 0.7
-    actor_w0: Num | list[Num] = 0.6
+    kind: Literal["line", "vee", "grid"] = Field(description="line, vee or grid")
+    count: int = Field(ge=1, le=10_000_000, description="followers")
+    spacing: float = Field(gt=0, le=BIG, description="distance between slots (m)")
+    critic_w0: Num | list[Num] = Field(0.7, description="initial critic weights (one or L)")
+    actor_w0: Num | list[Num] = Field(0.6, description="initial actor weights (one or L)")
 
 
 class Followers(Strict):
-    uavs: list[Follower] | None = None
-    pattern: Pattern | None = None
+    uavs: list[Follower] | None = Field(None, description="followers listed one by one")
+    pattern: Pattern | None = Field(None, description="or generated: line, vee or grid")
     initial_error_fraction: float | None = Field(
         None, gt=0, lt=1, description="draw unlisted ω(0) uniformly inside this share of μ₀"
     )
@@ -285,8 +306,8 @@ class Safety(Strict):
 
 
 class Origin(Strict):
-    latitude_deg: float = Field(34.25, ge=-90, le=90)
-    longitude_deg: float = Field(108.95, ge=-180, le=180)
+    latitude_deg: float = Field(34.25, ge=-90, le=90, description="of x = y = 0 (deg)")
+    longitude_deg: float = Field(108.95, ge=-180, le=180, description="of x = y = 0 (deg)")
     altitude_m: float = Field(0.0, ge=-1e4, le=1e5, description="altitude of z = 0")
 
 
@@ -301,8 +322,8 @@ class Derived(dict):
 class Scenario(Strict):
     #: the resolved run per controller kind (`ppcrl.engine.setup.resolve` fills it)
     _resolved: Derived = PrivateAttr(default_factory=Derived)
-    name: Text = "custom"
-    description: Text = ""
+    name: Text = Field("custom", description="shown in tables, files and Tacview")
+    description: Text = Field("", description="one line")
     sim: Sim = Field(default_factory=Sim)
     leader: Leader = Field(default_factory=Leader)
     autopilot: Autopilot = Field(default_factory=Autopilot)
