@@ -331,3 +331,19 @@ def test_the_3d_view_has_one_scale_on_every_axis(tmp_path: Path) -> None:
     ax = seen[0].axes[0]
     spans = [np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()), np.ptp(ax.get_zlim())]  # type: ignore[attr-defined]
     assert max(spans) == pytest.approx(min(spans))
+
+
+def test_compare_flies_every_controller_on_the_same_draws(tmp_path: Path) -> None:
+    out = tmp_path / "cmp"
+    args = ["compare", "vee-manoeuvre", "--controllers", "ppc-rl,no-ppc", "--out", str(out)]
+    res = runner.invoke(app, [*args, "--set", "sim.duration=3"])
+    assert res.exit_code == 0, res.output
+    assert max(len(line) for line in res.output.splitlines()) <= 80
+    data = json.loads((out / "compare.json").read_text())
+    sc = ppcrl.load_scenario("vee-manoeuvre", ["sim.duration=3"])
+    for kind in ("ppc-rl", "no-ppc"):  # each equals its own run: the same draws
+        assert data[kind]["rmse"] == ppcrl.simulate(sc, controller=kind).metrics["rmse"]
+    assert (out / "figures" / "compare.png").stat().st_size > 10_000
+    assert "| ppc-rl |" in (out / "compare.md").read_text()
+    bad = runner.invoke(app, ["compare", "paper", "--controllers", "ppc-rl,pid"])
+    assert bad.exit_code == 2 and bad.output.startswith("error: --controllers: must list")

@@ -239,6 +239,36 @@ def scenario_schema() -> None:
     typer.echo(json.dumps(Scenario.model_json_schema(), indent=2, ensure_ascii=False))
 
 
+@app.command("compare")
+def compare_cmd(
+    scenario: Annotated[str, typer.Argument(help="built-in name or TOML file")] = "paper",
+    controllers: Annotated[
+        str, typer.Option("--controllers", help="comma-separated, e.g. ppc-rl,no-rl,no-ppc")
+    ] = "ppc-rl,no-rl,no-ppc",
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="folder (default: a fresh runs/<scenario>-compare-<n>)"),
+    ] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+) -> None:
+    """Fly one scenario with several controllers on the same draws: a table and overlays."""
+    from rich.table import Table
+
+    from ppcrl.compare import COLUMNS, compare, parse_controllers, table_rows
+
+    try:
+        results, where = compare(scenario, parse_controllers(controllers), out, set_ or [])
+    except ScenarioError as err:
+        raise fail(err) from None
+    table = Table()
+    for title in ("controller", *(t for _, t in COLUMNS)):
+        table.add_column(title, justify="right")
+    for row in table_rows(results):
+        table.add_row(*row)
+    console.print(table)
+    console.print(f"wrote {printable(str(where))}", markup=False)
+
+
 @app.command()
 def plot(
     run_dir: Annotated[Path, typer.Argument(help="a run folder written by ppcrl run")],

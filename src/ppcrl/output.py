@@ -202,27 +202,20 @@ def summary_table(res: Result) -> Table:
     m = res.metrics
     title = f"{printable(res.scenario.name)} · {res.resolved.kind} · {m['steps']} steps"
     table = Table(title=Text(title, style="italic"))
-    for col in (
-        "UAV",
-        "RMSE (m)",
-        "steady RMSE (m)",
-        "max |ω|/ζ",
-        "violations",
-        "converged (s)",
-        "energy (m²/s)",
-    ):
+    # short titles: the table fits 80 columns
+    for col in ("UAV", "RMSE m", "steady m", "max ω/ζ", "viol.", "conv. s", "energy m²/s"):
         table.add_column(col, justify="right")
 
     def row(name: str, d: dict[str, Any]) -> None:
         conv = d["convergence_time_s"]
         table.add_row(
             name,
-            f"{d['rmse']:.4f}",
-            f"{d['steady_rmse']:.4f}",
+            f"{d['rmse']:.4g}",
+            f"{d['steady_rmse']:.3g}",
             f"{d['max_funnel_ratio']:.3f}",
             str(d["funnel_violations"]),
             "never" if conv is None else f"{conv:.2f}",
-            f"{d['control_energy']:.2f}",
+            f"{d['control_energy']:.4g}",
         )
 
     for d in m.get("per_uav", [])[:20]:
