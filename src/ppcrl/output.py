@@ -6,7 +6,8 @@ so invalid input leaves nothing behind and a reader never sees a half-written DI
 
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -251,6 +252,16 @@ def prepare(
     return scenario, preflight.check(scenario, outputs=True)
 
 
+@contextmanager
+def _status(console: Console | None, first: str) -> Iterator[Callable[[str], None]]:
+    """A transient one-line status on a terminal (nothing elsewhere); yields its updater."""
+    if console is None or not console.is_terminal:
+        yield lambda text: None
+        return
+    with console.status(first) as status:
+        yield lambda text: status.update(text)
+
+
 def with_controller(scenario: Scenario, kind: str) -> Scenario:
     """The scenario with controller.kind = kind (validated, like any override)."""
     from ppcrl.scenario.load import apply_overrides, validate
@@ -294,18 +305,23 @@ def run_to_dir(
                 f"{est.seconds / 60:.0f} min and {preflight.size(est.bytes)} of memory",
                 markup=False,
             )
-        res = simulate(scenario)
-        res.metrics["provenance"] = provenance.record(kind, scenario.sim.seed)
-        write_metrics(tmp / "metrics.json", res.metrics)
-        (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
-        if res.log is not None and res.finite.any():
-            write_timeseries(res, tmp / "timeseries.parquet")
-            if opts.figures:
-                res.save_figures(tmp / "figures")
-                write_views(res, tmp)
-            if opts.acmi:
-                name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
-                write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
+        with _status(console, "compiling or loading the engine, then simulating") as stage:
+            res = simulate(scenario)
+            res.metrics["provenance"] = provenance.record(kind, scenario.sim.seed)
+            write_metrics(tmp / "metrics.json", res.metrics)
+            (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
+            if res.log is not None and res.finite.any():
+                stage("writing the time series")
+                write_timeseries(res, tmp / "timeseries.parquet")
+                if opts.figures:
+                    stage("drawing the figures")
+                    res.save_figures(tmp / "figures")
+                    stage("drawing the 3-D views")
+                    write_views(res, tmp)
+                if opts.acmi:
+                    stage("writing the Tacview file")
+                    name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
+                    write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
         run_folder.put_in_place(spot)
     except BaseException:
         run_folder.discard(spot)
