@@ -11,6 +11,8 @@ Verdicts: "holds", "partly", "does not hold".
 from typing import Any
 
 HOLDS, PARTLY, FAILS = "holds", "partly", "does not hold"
+#: a convergence time counts as faster (slower) when it is this share below (above) another
+FASTER_BY = 0.05
 VERDICTS = (HOLDS, PARTLY, FAILS)
 ABLATIONS = ("no-rl", "no-ppc", "no-ppc-tuned")
 
@@ -259,9 +261,18 @@ def magnitudes(results: dict[str, Any]) -> dict[str, Any]:
         num[f"{k}_closest_factor"] = (
             m["candidates"][m["closest"]]["worst_factor"] if m["closest"] else None
         )
+        num[f"{k}_closest_in_paper_order"] = bool(
+            m["closest"] and m["candidates"][m["closest"]]["paper_order_on_mse"]
+        )
     num["match_factor"] = sets["nominal"]["match_factor"]
     any_match = any(num[f"{k}_matching"] for k in sets)
-    near = any(f is not None and f <= 10.0 for f in (num[f"{k}_closest_factor"] for k in sets))
+    # partly only where the closest definition is within ×10 on every entry AND puts the
+    # three controllers in the paper's order: nearness alone, on the best of six
+    # definitions chosen after the fact, is not a partial reproduction
+    near = any(
+        f is not None and f <= 10.0 and num[f"{k}_closest_in_paper_order"]
+        for k, f in ((k, num[f"{k}_closest_factor"]) for k in sets)
+    )
     verdict = HOLDS if any_match else PARTLY if near else FAILS
     ev = (
         "; ".join(
@@ -279,7 +290,8 @@ def magnitudes(results: dict[str, Any]) -> dict[str, Any]:
         "Table 3",
         "holds: some candidate (raw ω, e or ω/ζ; whole run or steady window) puts all "
         "nine entries within the match factor of the paper's; partly: the closest "
-        "is within ×10; does not hold: otherwise",
+        "is within ×10 on every entry and orders the controllers as the paper does on "
+        "MSE; does not hold: otherwise",
         verdict,
         num,
         ev,
@@ -367,8 +379,13 @@ def gains(results: dict[str, Any]) -> dict[str, Any]:
     ovs = {n: c["nominal"]["weight_overshoot"] for n, c in cases.items()}
     seed_conv = {n: c["seeds"]["convergence_time_s"]["mean"] for n, c in cases.items()}
     base = conv["nominal"]
-    faster = {n: _lt(conv[n], base) for n in ("high-kc", "high-ka")}
-    slower_low = _lt(base, conv["low-kc"])
+    # faster / slower by at least FASTER_BY of the nominal time (3.70 s against 3.72 s is
+    # no difference)
+    faster = {
+        n: _lt(conv[n], None if base is None else (1 - FASTER_BY) * base)
+        for n in ("high-kc", "high-ka")
+    }
+    slower_low = _lt(None if base is None else (1 + FASTER_BY) * base, conv["low-kc"])
     more = {
         n: rev[n] > rev["nominal"] or ovs[n] > 1.1 * ovs["nominal"] for n in ("high-kc", "high-ka")
     }
@@ -404,8 +421,8 @@ def gains(results: dict[str, Any]) -> dict[str, Any]:
         "gains",
         "Larger learning gains converge faster, with more oscillation",
         "§4.3, Table 2, Fig. 8",
-        "holds: raising k_c or k_a shortens the convergence time, lowering k_c "
-        "lengthens it, and both raised cases reverse more often or overshoot > 10% "
+        "holds: raising k_c or k_a shortens the convergence time by ≥ 5%, lowering k_c "
+        "lengthens it by ≥ 5%, and both raised cases reverse more often or overshoot > 10% "
         "more than nominal; does not hold: neither raised case is faster nor more "
         "oscillatory; partly: otherwise (nominal runs)",
         verdict,

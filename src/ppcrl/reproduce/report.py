@@ -544,6 +544,30 @@ def _departures(results: dict[str, Any]) -> list[Block]:
     ]
 
 
+def _symbols() -> list[Block]:
+    """The symbols the tables use, before the first of them."""
+    return [
+        Block("h2", "Symbols"),
+        Block(
+            "ul",
+            items=[
+                "ω: a follower's position error from its slot (m, per axis x, y, z).",
+                "ζ(t) = (μ₀ − μ∞)e^(−ρt) + μ∞: the prescribed bound (funnel) on |ω| (m); "
+                "μ₀ its start, μ∞ its steady value, ρ its decay rate (1/s).",
+                "|ω|/ζ: how much of the funnel an error uses; ≥ 1 is a violation.",
+                "e: the transformed error the controller sees (unitless).",
+                "χ̂_a, χ̂_c: actor and critic weights; Ψ̂: the adaptive estimate of (28); "
+                "V = eᵀe + UᵀU: the cost (12).",
+                "Energy: Σ ∫ UᵀU dt over the followers, U = V* − V_r the commanded velocity "
+                "less the leader's (m²/s).",
+                "Reversals: slope reversals of a signal beyond a small band (a measure of "
+                "oscillation); convergence time: when the signal settles (definitions in "
+                "the last section).",
+            ],
+        ),
+    ]
+
+
 def build(results: dict[str, Any]) -> list[Block]:
     """All blocks of the report."""
     meta = results["meta"]
@@ -563,6 +587,7 @@ def build(results: dict[str, Any]) -> list[Block]:
     ]
     return [
         *head,
+        *_symbols(),
         *_verdicts(results),
         *_findings(results),
         *_table3(results),
