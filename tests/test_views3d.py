@@ -105,3 +105,13 @@ def test_an_absent_uav_is_a_gap_not_an_error(tmp_path):
     pos[10, 0, :] = np.nan  # the leader must be there throughout
     with pytest.raises(ValueError, match="leader must be present"):
         plot_trajectories_png(tmp_path / "x.png", t=t, positions=pos, names=names)
+
+
+def test_html_names_each_follower_with_hover_and_fills_the_page(tmp_path):
+    t, pos, names = _swarm(5)
+    html = write_trajectories_html(tmp_path / "v.html", t=t, positions=pos, names=names)
+    calls = _plotly_json_calls(html.read_text())
+    for name in names[1:]:
+        assert f'"name":"{name}"' in calls
+    assert calls.count("north %{y} m") == 4  # hover on every follower's trace
+    assert '"aspectmode":"data"' in calls and "100vh" in html.read_text()

@@ -103,9 +103,11 @@ def fig5_weights(res: "Result") -> Figure:
                 )
         ax.set_ylabel(f"{name} weights χ̂")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=4)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # beside, not over
     axes[-1].set_xlabel("t (s)")
-    return _finish(fig)
+    fig = _finish(fig)
+    fig.subplots_adjust(right=0.86)
+    return fig
 
 
 def _per_uav(res: "Result", name: str, label: str, title: str, log: bool = False) -> Figure:

@@ -30,6 +30,8 @@ MAX_LEGEND_UAVS = 12
 """Above this many drawn UAVs the legend lists no individual followers."""
 
 MAX_LINE_POINTS = 2000
+HOVER = "<br>east %{x} m<br>north %{y} m<br>up %{z} m<extra></extra>"
+"""Hover text of a trajectory (plotly template), after the UAV's name."""
 """Trajectories are drawn with at most this many evenly spaced samples."""
 
 
@@ -127,23 +129,43 @@ def write_trajectories_html(
     frames_at = _even_indices(tt.size, max_frames)
     enu = np.round(pos[:, :, [1, 0, 2]], 2)
     fol = np.asarray(shown, dtype=int)
-    # Followers as one line trace, separated by NaN gaps, coloured per UAV.
-    gap = np.full((fol.size, 1, 3), np.nan)
-    lines = np.concatenate([enu[rows][:, fol].transpose(1, 0, 2), gap], axis=1).reshape(-1, 3)
-    xyz = [[None if np.isnan(v) else v for v in col] for col in lines.T.tolist()]
-    line_color = np.repeat(np.arange(fol.size), rows.size + 1)
     palette = "Turbo"
-    traces = [
-        go.Scatter3d(
-            x=xyz[0],
-            y=xyz[1],
-            z=xyz[2],
-            mode="lines",
-            name="followers",
-            line={"width": 2, "color": line_color, "colorscale": palette},
-            hoverinfo="skip",
-            connectgaps=False,
-        ),
+    if fol.size <= MAX_LEGEND_UAVS:  # one named trace per follower, with hover
+        colours = [f"rgba{tuple(round(255 * c) for c in rgba[:3])}" for rgba in _colors(fol.size)]
+        traces = [
+            go.Scatter3d(
+                x=_gaps(enu[rows, j, 0]),
+                y=_gaps(enu[rows, j, 1]),
+                z=_gaps(enu[rows, j, 2]),
+                mode="lines",
+                name=names[j],
+                line={"width": 3, "color": colours[k]},
+                hovertemplate=names[j] + HOVER,
+                connectgaps=False,
+            )
+            for k, j in enumerate(fol)
+        ]
+    else:  # many: one line trace, separated by NaN gaps, coloured per UAV
+        gap = np.full((fol.size, 1, 3), np.nan)
+        lines = np.concatenate([enu[rows][:, fol].transpose(1, 0, 2), gap], axis=1)
+        xyz = [[None if np.isnan(v) else v for v in col] for col in lines.reshape(-1, 3).T.tolist()]
+        traces = [
+            go.Scatter3d(
+                x=xyz[0],
+                y=xyz[1],
+                z=xyz[2],
+                mode="lines",
+                name=f"followers ({fol.size} drawn)",
+                line={
+                    "width": 2,
+                    "color": np.repeat(np.arange(fol.size), rows.size + 1),
+                    "colorscale": palette,
+                },
+                hoverinfo="skip",
+                connectgaps=False,
+            )
+        ]
+    traces += [
         go.Scatter3d(
             x=enu[rows, leader, 0],
             y=enu[rows, leader, 1],
@@ -154,6 +176,7 @@ def write_trajectories_html(
             hoverinfo="name",
         ),
     ]
+    moving = [len(traces), len(traces) + 1]  # the two marker traces the frames move
 
     def moved(k: int) -> list[go.Scatter3d]:
         """Marker positions at sample ``k``; frames carry only these, styles stay."""
@@ -185,7 +208,7 @@ def write_trajectories_html(
         ),
     ]
     frames = [
-        go.Frame(data=moved(int(k)), traces=[2, 3], name=f"f{i}") for i, k in enumerate(frames_at)
+        go.Frame(data=moved(int(k)), traces=moving, name=f"f{i}") for i, k in enumerate(frames_at)
     ]
     redraw = {"duration": 0, "redraw": True}  # 3-D traces only animate with redraw
     steps = [
@@ -215,10 +238,22 @@ def write_trajectories_html(
             "zaxis_title": "Up (m)",
             "aspectmode": "data",  # one scale on all three axes
         },
-        sliders=[{"steps": steps, "currentvalue": {"prefix": "t = ", "suffix": " s"}}],
-        updatemenus=[{"type": "buttons", "buttons": [play, pause], "x": 0.0, "y": 0.0}],
+        sliders=[
+            {
+                "steps": steps,
+                "x": 0.15,
+                "len": 0.85,
+                "currentvalue": {"prefix": "t = ", "suffix": " s", "xanchor": "right"},
+            }
+        ],
+        updatemenus=[
+            {"type": "buttons", "buttons": [play, pause], "x": 0.0, "y": 0.0, "xanchor": "left"}
+        ],
+        margin={"l": 0, "r": 0, "t": 40, "b": 0},
     )
-    html = fig.to_html(include_plotlyjs=True, full_html=True)
+    html = fig.to_html(
+        include_plotlyjs=True, full_html=True, default_width="100%", default_height="100vh"
+    )
     if '<script src="http' in html or "<script src='http" in html:
         raise RuntimeError("plotly output references an external script; expected it inline")
     out = Path(path)
