@@ -228,7 +228,7 @@ def test_lost_follower_with_every_output(tmp_path: Path) -> None:
     out = tmp_path / "run"
     res = _run(
         *("run", "paper", "--out", str(out), "--set", "sim.duration=2"),
-        *("--set", "faults.loss=[{uav=1, time_s=1.0}]"),
+        *("--set", "faults.loss=[{uav=2, time_s=1.0}]"),  # UAV 2: ACMI object 3
     )
     assert res.exit_code == 0, res.output
     assert _written(out) >= ALL_OUTPUTS

@@ -199,9 +199,9 @@ def test_rate_limits_slow_convergence_and_bind_the_commands(clean: dict[str, Any
 
 
 def test_lost_follower_stops_being_counted_and_others_fly_on(clean: dict[str, Any]) -> None:
-    lost = {"faults.loss": [{"uav": 1, "time_s": 5.0}]}
+    lost = {"faults.loss": [{"uav": 2, "time_s": 5.0}]}  # UAV 2: per_uav[1]
     m = _m(lost)
-    assert m["lost_uavs"] == [1]
+    assert m["lost_uavs"] == [2]
     assert m["per_uav"][1]["lost_time_s"] == 5.0
     assert all(m["per_uav"][i]["lost_time_s"] is None for i in (0, 2, 3))
     # the others are exactly the clean run (no coupling between followers)
@@ -219,7 +219,7 @@ def test_lost_follower_stops_being_counted_and_others_fly_on(clean: dict[str, An
         "followers.uavs.2.initial_error": [0.0, 3.5, 0.0],
     }
     both = _m(apart)
-    one = _m({**apart, "faults.loss": [{"uav": 2, "time_s": 0.5}]})
-    assert one["lost_uavs"] == [2]
+    one = _m({**apart, "faults.loss": [{"uav": 3, "time_s": 0.5}]})
+    assert one["lost_uavs"] == [3]
     assert both["min_separation_m"] < 4.6
     assert one["min_separation_m"] > 8.0

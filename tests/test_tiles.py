@@ -137,10 +137,10 @@ def test_a_lost_follower_leaves_the_tiles_and_the_others_go_on() -> None:
         "controller.rbf.width": [1.5, 2.0, 2.5, 2.0, 1.8, 2.2, 2.0],
     }
     runs = [resolve(_sc("paper", **sets, **{"sim.seed": s})) for s in range(5)]
-    runs.append(resolve(_sc("paper", **sets, **{"faults.loss": [{"uav": 2, "time_s": 0.33}]})))
+    runs.append(resolve(_sc("paper", **sets, **{"faults.loss": [{"uav": 3, "time_s": 0.33}]})))
     res = _alone_equals_batched(runs, log_every=3)
     lost = res[-1]
-    assert lost.metrics["lost_uavs"] == [2]
+    assert lost.metrics["lost_uavs"] == [3]  # UAV 3: column 2
     assert lost.metrics["per_uav"][2]["lost_time_s"] == pytest.approx(0.33)
     # its log stops at the loss (t = 0.33 s is step 33, sample 11), the others' do not
     assert np.isnan(lost.log[11:, 0, 2]).all() and np.isfinite(lost.log[:11, 0, 2]).all()

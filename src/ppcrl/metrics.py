@@ -9,8 +9,8 @@ Definitions (ω is the *true* position error, m, per axis; samples are t_k = k·
 - control_energy: Σ_UAVs ∫ UᵀU dt (m²/s) with U = V* − V_r, the commanded velocity vector
   (from v*, ψ*, θ*) minus the leader velocity the controller used (rectangle rule).
 - convergence_time_s: the earliest time after which every |ω_k| ≤ μ∞ (null if never).
-- lost_uavs: 0-based follower indices lost (as in ``faults.loss.uav``); per_uav entries carry
-  the 1-based ``uav`` number used in tables and figures ("UAV 1").
+- lost_uavs: the numbers of the followers lost, from 1 as everywhere (``faults.loss.uav``,
+  per_uav's ``uav``, tables and figures: "UAV 1").
 """
 
 import math
@@ -82,7 +82,7 @@ def run_metrics(
     out["wall_time_s"] = wall
     if div_step >= 0:
         out["convergence_time_s"] = None
-    out["lost_uavs"] = [int(i) for i in np.flatnonzero(np.isfinite(acc[L.A_LOST_T]))]
+    out["lost_uavs"] = [int(i) + 1 for i in np.flatnonzero(np.isfinite(acc[L.A_LOST_T]))]
     per = []
     for i in range(acc.shape[1]):
         b = _block(acc[:, i : i + 1], dt, n)

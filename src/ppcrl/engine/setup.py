@@ -201,7 +201,7 @@ def _resolve(sc: Scenario) -> Resolved:
     dist = _disturbance(sc, m, rng)
     lost = np.full(m, math.inf)
     for loss in sc.faults.loss:
-        lost[loss.uav] = min(lost[loss.uav], loss.time_s)
+        lost[loss.uav - 1] = min(lost[loss.uav - 1], loss.time_s)  # UAV numbers from 1
     keys = rng.integers(0, 2**62, size=m, dtype=np.int64)
     run_key = int(rng.integers(0, 2**62))
     sim = sc.sim

@@ -238,7 +238,9 @@ class Actuators(Strict):
 
 
 class Loss(Strict):
-    uav: int = Field(ge=0, le=INT_MAX, description="follower index (0-based)")
+    uav: int = Field(
+        ge=1, le=INT_MAX, description="the follower lost: its number, 1 for 'UAV 1' as in figures"
+    )
     time_s: float = Field(ge=0, le=36000, description="when it is lost (s)")
 
 
@@ -344,10 +346,10 @@ class Scenario(Strict):
     def _cross_checks(self) -> "Scenario":
         n = self.followers.count()
         for loss in self.faults.loss:
-            if loss.uav >= n:
+            if loss.uav > n:
                 raise ValueError(
-                    f"faults.loss uav {loss.uav} does not exist: uav counts from 0, so 0–{n - 1} "
-                    f"for {n} followers (figures and tables call uav 0 'UAV 1')"
+                    f"faults.loss uav {loss.uav} does not exist: UAVs are numbered 1–{n} "
+                    f"(as in figures and tables) for {n} followers"
                 )
         nodes = self.controller.rbf.nodes
         items = self.followers.uavs or []
