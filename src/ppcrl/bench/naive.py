@@ -16,7 +16,7 @@ from ppcrl.core.agent import load
 from ppcrl.core.controller import leader_velocity
 from ppcrl.core.libm import sincos
 from ppcrl.core.plant import leader_rk4
-from ppcrl.core.record import CH, D0, LEAD, LVX, NSTATE, SH, VC, rows
+from ppcrl.core.record import CH, D0, LEAD, LRATE, LVX, NSTATE, SH, VC, rows
 from ppcrl.engine.batch import Batch
 
 
@@ -86,9 +86,13 @@ def records(batch: Batch, f: types.SimpleNamespace) -> list[np.ndarray]:
     return out
 
 
-def set_leader(rec: np.ndarray, lead: np.ndarray, f: types.SimpleNamespace) -> None:
-    """The leader packet the step reads: its state, velocity and course cos/sin."""
+def set_leader(
+    rec: np.ndarray, lead: np.ndarray, f: types.SimpleNamespace, rate: float = 0.0
+) -> None:
+    """The leader packet the step reads: its state, velocity, course cos/sin and the
+    course rate of its path."""
     rec[LEAD : LEAD + 6] = lead
+    rec[LRATE] = rate
     rec[LVX : LVX + 3] = f.velocity(lead[3], lead[4], lead[5])
     rec[SH], rec[CH] = f.sincos(lead[4])
 
@@ -101,10 +105,11 @@ def commands(
     steady_from: int,
     dt: float,
     f: types.SimpleNamespace,
+    rate: float = 0.0,
 ) -> np.ndarray:
     """Phases 2 and 4a of the step for one follower (its commands, then its learning);
     returns the commands (v*, ψ*, θ*)."""
-    set_leader(rec, lead, f)
+    set_leader(rec, lead, f, rate)
     f.control(rec, 0, 1, t, float(k), k > 0, k >= steady_from, dt)
     f.learn(rec, 0, 1, dt)
     return rec[VC : VC + 3]
@@ -139,10 +144,10 @@ def run_naive(batch: Batch, steps: int, exact: bool = False) -> np.ndarray:
     trajectory = []  # what a script would keep for its plots
     for k in range(steps):
         t = k * dt
+        vt, rate, tht = leader_targets(SEG, RIP, 0, t)
         for rec in recs:
-            commands(rec, lead, t, k, steady, dt, f)
+            commands(rec, lead, t, k, steady, dt, f, rate)
             f.plant(rec, 0, 1, dt, D0, D0, D0)
             trajectory.append(rec[:3].copy())
-        vt, rate, tht = leader_targets(SEG, RIP, 0, t)
         lead = np.array(f.leader(*lead, vt, rate, tht, RP[L.LEAD_KV, 0], RP[L.LEAD_KTH, 0], dt))
     return np.array([rec[:NSTATE] for rec in recs])

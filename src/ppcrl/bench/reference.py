@@ -35,11 +35,11 @@ def run_reference(
     for k in range(steps):
         t = k * dt
         lead = y[:6]
+        vt, rate, tht = leader_targets(SEG, RIP, 0, t)
         cmds = []
         for i, rec in enumerate(recs):
             rec[:NSTATE] = y[6 + 6 * i : 12 + 6 * i]
-            cmds.append(commands(rec, lead, t, k, steady, dt, f).copy())
-        vt, rate, tht = leader_targets(SEG, RIP, 0, t)
+            cmds.append(commands(rec, lead, t, k, steady, dt, f, rate).copy())
 
         def rhs(_t, z, cmds=cmds, vt=vt, rate=rate, tht=tht):
             dz = np.empty_like(z)

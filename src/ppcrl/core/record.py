@@ -55,6 +55,7 @@ CPMAX = _r("cmd_pitch_max")
 RV = _r("rate_speed")
 RPSI = _r("rate_course")
 RTH = _r("rate_pitch")
+FRAME = _r("frame")  # 1.0: OFF is a slot in the leader's frame (`layout.FRAME`)
 PPC = _r("ppc")  # 1.0 when the funnel transformation is on, else 0.0 (`kinds.PPC_ON`)
 AG = _r("actor_gain")  # gain on the actor term (`kinds.ACTOR_GAIN`: 1 full, 0 none)
 DECAY = _r("decay")  # e^(−b dt)
@@ -65,6 +66,7 @@ LVY = _r("leader_vy")
 LVZ = _r("leader_vz")
 CH = _r("leader_cos_course")
 SH = _r("leader_sin_course")
+LRATE = _r("leader_course_rate")  # dψ_r/dt of the leader's path (rad/s)
 TRUE_LEAD = _r("true_leader", 3)  # the leader's true position (metrics; faults only)
 MEAS = _r("measured", 3)  # the position the controller measured (faults only)
 D0 = _r("disturbance_t0", 3)  # d at t, t + dt/2, t + dt (m/s): wind plus l(t)
@@ -74,6 +76,8 @@ KEY = _r("key")  # the agent's random key, as the bits of a float64 (`step.draws
 ND = _r("drift_draws", 3)  # this step's standard normal draws of the drift (faults)
 NZ = _r("noise_draws", 3)  # and of the position noise
 # ---- outputs of the control phase, read by the log and the integration phase ----
+SLOT = _r("slot", 3)  # the slot flown now, north/east/up (OFF, turned in the leader frame)
+SV = _r("slot_velocity", 2)  # leader velocity plus the slot's turning (x, y; m/s)
 W = _r("omega", 3)  # true position error ω
 ZE = _r("zeta", 3)  # funnel ζ
 E = _r("e", 3)  # transformed error the controller used
@@ -127,6 +131,7 @@ COPIED = (
     (RV, L.RATE_V),
     (RPSI, L.RATE_PSI),
     (RTH, L.RATE_TH),
+    (FRAME, L.FRAME),
 )
 
 

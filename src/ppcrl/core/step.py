@@ -58,6 +58,7 @@ from ppcrl.core.record import (
     ETA,
     ETA_NOM,
     FIN,
+    FRAME,
     GB,
     GC,
     IA2,
@@ -66,6 +67,7 @@ from ppcrl.core.record import (
     KEY,
     KVE,
     LEAD,
+    LRATE,
     LVX,
     LVY,
     LVZ,
@@ -92,7 +94,9 @@ from ppcrl.core.record import (
     RTH,
     RV,
     SH,
+    SLOT,
     SS,
+    SV,
     TC,
     TH,
     TRUE_LEAD,
@@ -373,8 +377,8 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
         ux,
         uy,
         uz,
-        buf[p + LVX * s],
-        buf[p + LVY * s],
+        buf[p + SV * s],  # the slot's velocity: the leader's, plus its turning
+        buf[p + (SV + 1) * s],
         buf[p + LVZ * s],
         buf[p + CH * s],
         buf[p + SH * s],
@@ -394,6 +398,37 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
 
 
 @jit_internal
+def slot(buf, p, s):
+    """The slot flown now (rows SLOT) and the velocity it moves at (rows SV, x and y).
+
+    In the world frame (FRAME 0) the slot is the offset OFF and moves with the leader
+    (SV = the leader's velocity): the paper's constant offsets, bit for bit. In the
+    leader's frame (FRAME 1) OFF = (forward, right, up) turns with the packet's course ψ_r,
+    δ = (f cos ψ_r − r sin ψ_r, f sin ψ_r + r cos ψ_r, u), and moves at
+    V_r + ψ̇_r (−δ_y, δ_x, 0): the feed-forward that leaves no steady error in a steady
+    turn (ψ̇_r from the leader's path, rows LRATE). Selects, not branches: the lane loop
+    stays one vector loop.
+    """
+    leader = buf[p + FRAME * s] != 0.0
+    f = buf[p + OFF * s]
+    r = buf[p + (OFF + 1) * s]
+    ch = buf[p + CH * s]
+    sh = buf[p + SH * s]
+    tx = f * ch - r * sh
+    ty = f * sh + r * ch
+    sx = tx if leader else f
+    sy = ty if leader else r
+    rate = buf[p + LRATE * s]
+    lvx = buf[p + LVX * s]
+    lvy = buf[p + LVY * s]
+    buf[p + SLOT * s] = sx
+    buf[p + (SLOT + 1) * s] = sy
+    buf[p + (SLOT + 2) * s] = buf[p + (OFF + 2) * s]
+    buf[p + SV * s] = lvx - rate * ty if leader else lvx
+    buf[p + (SV + 1) * s] = lvy + rate * tx if leader else lvy
+
+
+@jit_internal
 def control(buf, p, s, t, kf, rate_limited, steady, dt):
     """Step 2: funnel, law, actuator limits, U, V and the metrics of sample kf (float k).
 
@@ -404,12 +439,13 @@ def control(buf, p, s, t, kf, rate_limited, steady, dt):
     rho = buf[p + RHO * s]
     mu_inf = buf[p + MU_INF * s]
     ex = exp(-rho * t)
+    slot(buf, p, s)
     mx = buf[p + MEASURED * s]
     my = buf[p + (MEASURED + 1) * s]
     mz = buf[p + (MEASURED + 2) * s]
-    w0 = mx - buf[p + LEAD * s] - buf[p + OFF * s]
-    w1 = my - buf[p + (LEAD + 1) * s] - buf[p + (OFF + 1) * s]
-    w2 = mz - buf[p + (LEAD + 2) * s] - buf[p + (OFF + 2) * s]
+    w0 = mx - buf[p + LEAD * s] - buf[p + SLOT * s]
+    w1 = my - buf[p + (LEAD + 1) * s] - buf[p + (SLOT + 1) * s]
+    w2 = mz - buf[p + (LEAD + 2) * s] - buf[p + (SLOT + 2) * s]
     # funnel (7) per axis
     dmu = (buf[p + MU0 * s] - mu_inf) * ex
     z0 = dmu + mu_inf
@@ -495,9 +531,9 @@ def _same_error(buf, p, s, w0, w1, w2, z0, z1, z2, et0, et1, et2):
 @jit_internal
 def _true_error(buf, p, s, w0, w1, w2, z0, z1, z2, et0, et1, et2):
     """With faults: the true error ω (rows X …, TRUE_LEAD) and its transform."""
-    wt0 = buf[p + X * s] - buf[p + TRUE_LEAD * s] - buf[p + OFF * s]
-    wt1 = buf[p + Y * s] - buf[p + (TRUE_LEAD + 1) * s] - buf[p + (OFF + 1) * s]
-    wt2 = buf[p + Z * s] - buf[p + (TRUE_LEAD + 2) * s] - buf[p + (OFF + 2) * s]
+    wt0 = buf[p + X * s] - buf[p + TRUE_LEAD * s] - buf[p + SLOT * s]
+    wt1 = buf[p + Y * s] - buf[p + (TRUE_LEAD + 1) * s] - buf[p + (SLOT + 1) * s]
+    wt2 = buf[p + Z * s] - buf[p + (TRUE_LEAD + 2) * s] - buf[p + (SLOT + 2) * s]
     return wt0, wt1, wt2, transform(wt0, z0)[0], transform(wt1, z1)[0], transform(wt2, z2)[0]
 
 

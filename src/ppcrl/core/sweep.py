@@ -12,7 +12,7 @@ from ppcrl.core.agent import load, store
 from ppcrl.core.controller import leader_velocity
 from ppcrl.core.libm import sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
-from ppcrl.core.record import CH, LEAD, LVX, LVY, LVZ, SH
+from ppcrl.core.record import CH, LEAD, LRATE, LVX, LVY, LVZ, SH
 from ppcrl.core.step import control, learn, log_sample
 
 #: the loops a variant copies
@@ -41,11 +41,17 @@ def store_all(rec, n, agents, m, S, CA, CC, PH_, CMD, ACC_):
         store(rec, agents[li], n, agents[li], S, CA, CC, PH_, CMD, ACC_)
 
 
-def leaders_to_agents(rec, n, agents, m, IP, LS):
-    """Each agent's leader packet: its run's leader state, velocity and course cos/sin."""
+def leaders_to_agents(rec, n, agents, m, IP, LS, SEG, RIP, t):
+    """Each agent's leader packet: its run's leader state, velocity and course cos/sin, and
+    the course rate of the path's segment in force at t."""
     for li in range(m):
         i = agents[li]
         r = IP[L.RUN, i]
+        seg = 0
+        for sidx in range(RIP[L.R_NSEG, r]):
+            if SEG[sidx, L.SEG_START, r] <= t + 1e-9:
+                seg = sidx
+        rec[LRATE * n + i] = SEG[seg, L.SEG_RATE, r]
         for c in range(6):
             rec[(LEAD + c) * n + i] = LS[c, r]
         lvx, lvy, lvz = leader_velocity(LS[3, r], LS[4, r], LS[5, r])

@@ -33,6 +33,7 @@ from ppcrl.core.record import (
     D0,
     FIN,
     LEAD,
+    LRATE,
     LVX,
     NB,
     NODES,
@@ -276,6 +277,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
             q = _lane(rr, NRR)
             for a in range(lfirst[rr], lfirst[rr] + lcount[rr]):
                 pa = pos[a]
+                buf[pa + LRATE * T] = rbuf[q + R_RATE * T]  # the path's, also with faults
                 if FAULTS:
                     for c in range(3):
                         buf[pa + (TRUE_LEAD + c) * T] = rbuf[q + (R_LS + c) * T]

@@ -28,7 +28,8 @@ class Resolved:
     steps: int  # steps over the horizon
     steady_from: int  # first step of the steady window
     separation_every: int  # steps between separation checks
-    offsets: np.ndarray  # (M, 3) p_ir (m)
+    offsets: np.ndarray  # (M, 3) slots p_ir (m): north/east/up, or forward/right/up
+    # when frame_leader (the slot turns with the leader's course)
     init: np.ndarray  # (M, 6) x, y, z, v, ψ, θ (m, m/s, rad)
     mu0: np.ndarray  # (M, 3) funnel μ₀ (m)
     critic0: np.ndarray  # (M, L) initial critic weights (replicated over 3 outputs)
@@ -40,6 +41,7 @@ class Resolved:
     lost_at: np.ndarray  # (M,) s, inf = never
     keys: np.ndarray  # (M,) int64 random keys
     run_key: int
+    frame_leader: bool = False
 
     @property
     def count(self) -> int:
@@ -118,8 +120,10 @@ def _resolve(sc: Scenario) -> Resolved:
     course = math.radians(lead.course_deg)
     nodes = sc.controller.rbf.nodes
     fl = sc.followers
+    frame_leader = sc.formation.frame == "leader"
     if fl.pattern is not None:
-        offsets = pattern_offsets(fl.pattern, course)
+        # in the leader frame the slots are the pattern itself (forward, right, up)
+        offsets = pattern_offsets(fl.pattern, 0.0 if frame_leader else course)
         m = fl.pattern.count
         crit = np.tile(_weights(fl.pattern.critic_w0, nodes), (m, 1))
         act = np.tile(_weights(fl.pattern.actor_w0, nodes), (m, 1))
@@ -153,13 +157,26 @@ def _resolve(sc: Scenario) -> Resolved:
         np.array([mu0_cfg] * 3 if isinstance(mu0_cfg, float | int) else mu0_cfg, dtype=float),
         (m, 1),
     )
+    # where the slots are at t = 0, north/east/up
+    c0, s0 = math.cos(course), math.sin(course)
+    slots0 = (
+        np.column_stack(
+            [
+                offsets[:, 0] * c0 - offsets[:, 1] * s0,
+                offsets[:, 0] * s0 + offsets[:, 1] * c0,
+                offsets[:, 2],
+            ]
+        )
+        if frame_leader
+        else offsets
+    )
     # initial errors: listed position / listed error / drawn / zero
     frac = fl.initial_error_fraction
     drawn = rng.uniform(-1.0, 1.0, size=(m, 3))
     err0 = np.zeros((m, 3))
     for i in range(m):
         if listed_pos[i] is not None:
-            err0[i] = np.array(listed_pos[i]) - lpos - offsets[i]
+            err0[i] = np.array(listed_pos[i]) - lpos - slots0[i]
         elif listed_err[i] is not None:
             err0[i] = listed_err[i]
         elif frac is not None:
@@ -177,7 +194,7 @@ def _resolve(sc: Scenario) -> Resolved:
             f"({len(bad)} axis/UAV pairs in all); set funnel.size_from_initial = true "
             "to size the funnel from the initial errors",
         )
-    init = np.column_stack([lpos + offsets + err0, speeds, courses, pitches])
+    init = np.column_stack([lpos + slots0 + err0, speeds, courses, pitches])
     # Δη: listed, else drawn uniformly within ±range
     rngs = np.array(sc.autopilot.delta_eta_range)
     deta = rng.uniform(-1.0, 1.0, size=(m, 3)) * rngs
@@ -228,4 +245,5 @@ def _resolve(sc: Scenario) -> Resolved:
         lost_at=lost,
         keys=keys,
         run_key=run_key,
+        frame_leader=frame_leader,
     )

@@ -298,6 +298,15 @@ class Followers(Strict):
         return self.pattern.count if self.pattern is not None else 0
 
 
+class Formation(Strict):
+    frame: Literal["world", "leader"] = Field(
+        "world",
+        description="where the slots (offsets) live: 'world' fixed north/east/up (the "
+        "paper's constant offsets), 'leader' forward/right/up turning with the leader's "
+        "course (see docs/design.md: a turn's onset is a step in a far slot's velocity)",
+    )
+
+
 class Safety(Strict):
     min_separation_m: float = Field(
         1.0,
@@ -340,6 +349,7 @@ class Scenario(Strict):
     faults: Faults = Field(default_factory=Faults)
     origin: Origin = Field(default_factory=Origin)
     safety: Safety = Field(default_factory=Safety)
+    formation: Formation = Field(default_factory=Formation)
     followers: Followers
 
     @model_validator(mode="after")
