@@ -14,9 +14,12 @@ TURNS = {
     ],
     "sim.duration": 110.0,
     "followers.pattern.count": 7,
-    "disturbance.kind": "none",
-    "funnel.mu_inf": 2.0,
 }
+#: a step in the course rate, flown in the leader frame, needs a wide funnel and no
+#: disturbance (docs/design.md, 15)
+STEPPED = {**TURNS, "disturbance.kind": "none", "funnel.mu_inf": 2.0}
+#: with the course rate ramped the default funnel holds, disturbances and all
+RAMPED = {**TURNS, "leader.course_accel_deg_s2": 2.0}
 
 
 def _in_leader_frame(r: ppcrl.Result, t: float) -> np.ndarray:
@@ -30,10 +33,13 @@ def _in_leader_frame(r: ppcrl.Result, t: float) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def runs() -> dict[str, ppcrl.Result]:
-    return {
-        f: ppcrl.simulate(ppcrl.load_scenario("vee-manoeuvre", {**TURNS, "formation.frame": f}))
-        for f in ("world", "leader")
+    cases = {
+        "world": {**STEPPED, "formation.frame": "world"},
+        "leader": {**STEPPED, "formation.frame": "leader"},
+        "ramped": {**RAMPED, "formation.frame": "leader"},
+        "stepped-default-funnel": {**TURNS, "formation.frame": "leader"},
     }
+    return {k: ppcrl.simulate(ppcrl.load_scenario("vee-manoeuvre", v)) for k, v in cases.items()}
 
 
 def test_the_vee_stays_behind_the_leader_through_a_turn_and_a_circle(
@@ -58,3 +64,32 @@ def test_world_slots_keep_pointing_north(runs: dict[str, ppcrl.Result]) -> None:
 def test_world_frame_is_the_default_and_unchanged() -> None:
     sc = ppcrl.load_scenario("vee-manoeuvre")
     assert sc.formation.frame == "world" and not ppcrl.engine.setup.resolve(sc).frame_leader
+
+
+def test_a_ramped_course_rate_holds_the_default_funnel_in_the_leader_frame(
+    runs: dict[str, ppcrl.Result],
+) -> None:
+    r = runs["ramped"]
+    assert r.scenario.funnel.mu_inf == 0.2 and r.scenario.disturbance.kind == "random"
+    assert r.metrics["funnel_violations"] == 0 and r.metrics["max_funnel_ratio"] < 1
+    slots = r.resolved.offsets[:, :2]
+    for t in (32.0, 107.0):  # after the 90° turn and the circle (ramps end 4.5 s later)
+        assert np.abs(_in_leader_frame(r, t) - slots).max() < 0.5
+    psi = np.degrees(r.leader("psi"))
+    assert psi[round(30 / r.dt)] == pytest.approx(90.0, abs=1.0)
+    assert psi[-1] == pytest.approx(450.0, abs=1.0)
+    # the same path with steps leaves the default funnel: the ramp is what holds it
+    assert runs["stepped-default-funnel"].metrics["funnel_violations"] > 0
+
+
+def test_the_ramp_is_a_bounded_staircase() -> None:
+    from ppcrl.engine import path
+
+    sc = ppcrl.load_scenario("vee-manoeuvre", RAMPED)
+    rows = path.segments(sc.leader, sc.sim.duration)
+    rates = np.degrees([r[2] for r in rows])
+    starts = np.array([r[0] for r in rows])
+    assert (np.diff(starts) > 0).all() and rates.max() == pytest.approx(9.0)
+    assert np.abs(np.diff(rates)).max() <= 2.0 * path.RAMP_STEP + 1e-9
+    flat = ppcrl.load_scenario("vee-manoeuvre", TURNS)
+    assert len(path.segments(flat.leader, 110.0)) == 5  # inf: the segments as stated

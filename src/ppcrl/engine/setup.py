@@ -114,6 +114,9 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
 
 
 def _resolve(sc: Scenario) -> Resolved:
+    from ppcrl.engine import path
+
+    path.segments(sc.leader, sc.sim.duration)  # a path the engine can hold, or one line
     rng = np.random.default_rng(sc.sim.seed)
     lead = sc.leader
     lpos = np.array(lead.position, dtype=float)

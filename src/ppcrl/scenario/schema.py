@@ -90,6 +90,11 @@ class Leader(Strict):
     segments: list[Segment] = Field(
         default_factory=list, description="legs of the path, each from its start time on"
     )
+    course_accel_deg_s2: Limit = Field(
+        Inf,
+        description="the course rate ramps to each segment's at most this fast (deg/s²; "
+        "inf: a step at each start, as stated)",
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> "Leader":
