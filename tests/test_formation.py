@@ -93,3 +93,54 @@ def test_the_ramp_is_a_bounded_staircase() -> None:
     assert np.abs(np.diff(rates)).max() <= 2.0 * path.RAMP_STEP + 1e-9
     flat = ppcrl.load_scenario("vee-manoeuvre", TURNS)
     assert len(path.segments(flat.leader, 110.0)) == 5  # inf: the segments as stated
+
+
+# ---- waypoint missions -----------------------------------------------------------------
+
+WAYPOINTS = [
+    {"position": p, "speed": 20.0, "turn_radius_m": 80.0}
+    for p in ([400.0, 0.0], [400.0, 400.0], [0.0, 400.0], [0.0, 0.0])
+]
+MISSION = {
+    "leader.segments": [],
+    "leader.waypoints": WAYPOINTS,
+    "leader.loiter": {"radius_m": 150.0},
+    "sim.duration": 120.0,
+}
+
+
+def test_a_rectangle_then_a_loiter_flown_by_a_vee_holds_the_funnel() -> None:
+    r = ppcrl.simulate(ppcrl.load_scenario("vee-manoeuvre", MISSION))
+    assert r.resolved.count == 6
+    assert r.metrics["funnel_violations"] == 0 and r.metrics["max_funnel_ratio"] < 1
+    lead = np.column_stack([r.leader("x"), r.leader("y")])
+    closest = [np.hypot(*(lead - np.array(w["position"])).T).min() for w in WAYPOINTS]
+    # fly-by: a 90° turn of radius R passes R(√2 − 1) = 33.1 m inside the corner
+    assert closest[:3] == pytest.approx([80 * (2**0.5 - 1)] * 3, abs=1.0)
+    assert closest[3] < 0.5  # the last waypoint is flown through, then the loiter
+    # the loiter: a right-hand circle of 150 m from the last waypoint (heading west)
+    tail = lead[-2000:]
+    assert np.hypot(tail[:, 0] - 150.0, tail[:, 1]).max() == pytest.approx(150.0, abs=1.0)
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "rule"),
+    [
+        (
+            {"leader.waypoints.1.turn_radius_m": 30.0},
+            "leader.waypoints.1.turn_radius_m",
+            "30 m is below the 58.3 m a 20 m/s turn needs at 35° bank",
+        ),
+        ({"leader.loiter.radius_m": 20.0}, "leader.loiter.radius_m", "20 m is below"),
+        ({"leader.course_deg": 90.0}, "leader.waypoints.0", "the leader must start heading"),
+        ({"leader.waypoints.2.position": [400.0, 420.0]}, "leader.waypoints.2", "its turn starts"),
+    ],
+)
+def test_an_infeasible_mission_is_rejected_naming_the_waypoint(
+    change: dict, field: str, rule: str
+) -> None:
+    from ppcrl.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as info:
+        ppcrl.load_scenario("vee-manoeuvre", {**MISSION, **change})
+    assert info.value.field == field and rule in info.value.rule

@@ -128,3 +128,9 @@ def test_a_scenario_is_resolved_once() -> None:
     with pytest.raises(pydantic.ValidationError, match="frozen"):
         sc.sim.seed = 3  # type: ignore[misc]
     assert load_scenario("vee-manoeuvre") == sc  # what was derived is not compared
+
+
+def test_overrides_never_edit_the_callers_values() -> None:
+    segs = [{"start": 1.0, "speed": 8.0}]
+    load_scenario("paper", {"leader.segments": segs, "leader.segments.0.speed": 9.0})
+    assert segs == [{"start": 1.0, "speed": 8.0}]

@@ -108,7 +108,8 @@ def _plain_copy(obj: Any) -> Any:
 def apply_overrides(raw: dict[str, Any], overrides: Overrides) -> dict[str, Any]:
     """Set each dotted path (list items by index, e.g. followers.uavs.0.offset) in a copy."""
     out = _plain_copy(raw)
-    for key, value in _as_pairs(overrides):
+    for key, given in _as_pairs(overrides):
+        value = _plain_copy(given)  # later overrides edit the copy, never the caller's data
         parts = key.split(".")
         if not all(parts):
             raise ScenarioError(key, "override path has an empty part")

@@ -78,6 +78,21 @@ class Segment(Strict):
     pitch_deg: float = Field(0.0, ge=-30, le=30, description="target pitch (deg)")
 
 
+class Waypoint(Strict):
+    position: Annotated[list[Num], Field(min_length=2, max_length=2)] = Field(
+        description="north, east (m); the path is flown level at the leader's altitude"
+    )
+    speed: float = Field(gt=0, le=BIG, description="speed on the leg to this waypoint (m/s)")
+    turn_radius_m: float = Field(
+        50.0, gt=0, le=BIG, description="radius of the fly-by turn at this waypoint (m)"
+    )
+
+
+class Loiter(Strict):
+    radius_m: float = Field(gt=0, le=BIG, description="circle flown after the last waypoint")
+    direction: Literal["right", "left"] = Field("right", description="turn direction")
+
+
 class Leader(Strict):
     position: Vec3 = Field(
         [30.0, 0.0, 500.0], description="initial position (m; x north, y east, z up)"
@@ -95,12 +110,24 @@ class Leader(Strict):
         description="the course rate ramps to each segment's at most this fast (deg/s²; "
         "inf: a step at each start, as stated)",
     )
+    waypoints: list[Waypoint] = Field(
+        default_factory=list,
+        description="a mission instead of segments: legs to each waypoint, fly-by turns",
+    )
+    loiter: Loiter | None = Field(None, description="after the last waypoint, circle")
+    bank_max_deg: float = Field(
+        35.0, gt=0, lt=90, description="the steepest bank a turn may need (deg)"
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> "Leader":
         starts = [s.start for s in self.segments]
         if starts != sorted(starts):
             raise ValueError("segments must be ordered by start time")
+        if self.waypoints and self.segments:
+            raise ValueError("give segments or waypoints, not both")
+        if self.loiter is not None and not self.waypoints:
+            raise ValueError("loiter follows the last waypoint: give waypoints")
         return self
 
 
