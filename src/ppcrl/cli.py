@@ -66,6 +66,14 @@ app = typer.Typer(
 scenario_app = typer.Typer(no_args_is_help=True, help="List and show scenarios.")
 app.add_typer(scenario_app, name="scenario")
 
+#: options several commands share, declared once
+ControllerOption = Annotated[str | None, typer.Option("--controller", help=KIND_HELP)]
+SetOption = Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")]
+UnsetOption = Annotated[
+    list[str] | None,
+    typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
+]
+
 console = Console(highlight=False)
 err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
@@ -113,12 +121,9 @@ def run(
             "(default: a fresh runs/<scenario>-<controller>-<n>)",
         ),
     ] = None,
-    controller: Annotated[str | None, typer.Option("--controller", help=KIND_HELP)] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
-    unset: Annotated[
-        list[str] | None,
-        typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
-    ] = None,
+    controller: ControllerOption = None,
+    set_: SetOption = None,
+    unset: UnsetOption = None,
     strict: Annotated[
         bool,
         typer.Option(
@@ -168,12 +173,9 @@ def run(
 @app.command()
 def validate(
     file: Annotated[str, typer.Argument(help="scenario TOML file or name")],
-    controller: Annotated[str | None, typer.Option("--controller", help=KIND_HELP)] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
-    unset: Annotated[
-        list[str] | None,
-        typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
-    ] = None,
+    controller: ControllerOption = None,
+    set_: SetOption = None,
+    unset: UnsetOption = None,
 ) -> None:
     """Validate a scenario; print 'ok' or one line naming the field and the rule.
 
@@ -209,14 +211,11 @@ def scenario_list() -> None:
 @scenario_app.command("show")
 def scenario_show(
     name: Annotated[str, typer.Argument(help="built-in name or TOML file")],
-    set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+    set_: SetOption = None,
     annotated: Annotated[
         bool, typer.Option("--annotated", help="each field's unit and rule as a comment")
     ] = False,
-    unset: Annotated[
-        list[str] | None,
-        typer.Option("--unset", help="dotted.path to delete first ('*': every list item)"),
-    ] = None,
+    unset: UnsetOption = None,
 ) -> None:
     """Print the full resolved TOML of a scenario, every default written out."""
     from ppcrl.scenario import load_scenario, scenario_toml
@@ -249,7 +248,7 @@ def compare_cmd(
         Path | None,
         typer.Option("--out", help="folder (default: a fresh runs/<scenario>-compare-<n>)"),
     ] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="dotted.path=VALUE")] = None,
+    set_: SetOption = None,
 ) -> None:
     """Fly one scenario with several controllers on the same draws: a table and overlays."""
     from rich.table import Table
