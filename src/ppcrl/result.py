@@ -151,7 +151,8 @@ class Result:
         return good
 
     def series(self, name: str) -> np.ndarray:
-        """(T, M) samples of one follower variable, e.g. 'omega_x', 'psi_hat', 'wa_3'."""
+        """(T, M) samples of one follower variable, e.g. 'omega_x', 'psi_hat', 'wa_3'
+        (units: `UNITS`; NaN where a follower is not flying or after a divergence)."""
         if self.log is None:
             raise ValueError("this result has no time series (run with log_every > 0)")
         return self.log[:, self.var_names.index(name), :]
@@ -171,7 +172,8 @@ class Result:
         return {"dv": dv, "dpsi": dpsi, "dtheta": dth}
 
     def to_pandas(self) -> "pd.DataFrame":
-        """Long table: one row per (sample, UAV) with t, uav and every logged variable."""
+        """Long table of the finite samples: one row per (sample, UAV) with t (s), uav (from
+        1), every logged variable and the leader's (leader_x …); units in `UNITS`."""
         import pandas as pd
 
         if self.log is None or self.leader_log is None:

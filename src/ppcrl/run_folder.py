@@ -161,6 +161,16 @@ def put_in_place(r: Reservation) -> None:
 def load_run(folder: str | os.PathLike[str]) -> "Result":
     """A run folder written by `ppcrl run`, back as a Result (metrics, time series).
 
+    Parameters
+    ----------
+    folder : path
+        The run folder (holds scenario.toml, metrics.json and, logged, timeseries.parquet).
+
+    Returns
+    -------
+    Result
+        As the run returned it: the same log, bit for bit.
+
     The scenario comes from DIR/scenario.toml (what ran, controller included), the metrics
     from metrics.json and the time series from timeseries.parquet; samples the run did not
     write (after a divergence) are NaN, as in the Result the run had.

@@ -218,10 +218,27 @@ def load_scenario(
 ) -> Scenario:
     """Load a built-in scenario by name or a TOML file, apply dotted overrides, validate.
 
-    unset: dotted paths deleted first ('*' for every list item), e.g.
-    'followers.uavs.*.initial_error' so that the initial errors are drawn from the seed.
-    Also checks that the initial errors lie inside the funnel (see
-    `ppcrl.engine.setup.resolve`), so an inconsistent scenario fails here.
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A built-in name (`builtin_names()`) or a TOML file.
+    overrides : mapping or sequence of "dotted.path=VALUE", optional
+        Values to set, e.g. ``{"sim.duration": 10.0}`` or ``["sim.seed=3"]``; list items
+        by index (``followers.uavs.0.offset``).
+    unset : sequence of str
+        Dotted paths deleted first ('*' for every list item), e.g.
+        'followers.uavs.*.initial_error' so that the initial errors are drawn from the seed.
+
+    Returns
+    -------
+    Scenario
+        Validated and immutable; also resolved once (initial errors checked inside the
+        funnel, `ppcrl.engine.setup.resolve`).
+
+    Raises
+    ------
+    ScenarioError
+        A ValueError whose text is one line 'field: rule'.
     """
     from ppcrl.engine.setup import resolve  # local: setup imports this module's types
 
