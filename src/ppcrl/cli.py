@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 from typing import Annotated, Any
 
-import click
 import typer
 from rich.console import Console
 from typer.core import TyperGroup
@@ -25,12 +24,19 @@ EXIT_STRICT = 4
 EXIT_INCOMPLETE = 5
 
 
-#: typer ≥ 0.24 raises its own copy of click's exceptions, older ones click's
-USAGE_ERRORS: tuple[type[Exception], ...] = (
-    click.ClickException,
-    *(c for c in (getattr(typer, "TyperException", None),) if c is not None),
-)
-ABORTS: tuple[type[BaseException], ...] = (click.exceptions.Abort, typer.Abort)
+def _usage_errors() -> tuple[type[Exception], ...]:
+    """The exceptions typer raises for a bad command line: its own copy of click's in new
+    typer (which no longer needs click), click's in older typer (which depends on it)."""
+    own = getattr(typer, "TyperException", None)
+    if own is not None:
+        return (own,)
+    import click  # pragma: no cover - typer before it vendored click
+
+    return (click.ClickException,)  # pragma: no cover
+
+
+USAGE_ERRORS = _usage_errors()
+ABORTS: tuple[type[BaseException], ...] = (typer.Abort,)
 
 
 class OneLineErrors(TyperGroup):

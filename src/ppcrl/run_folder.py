@@ -172,7 +172,7 @@ def load_run(folder: str | os.PathLike[str]) -> "Result":
         As the run returned it: the same log, bit for bit.
 
     The scenario comes from DIR/scenario.toml (what ran, controller included), the metrics
-    from metrics.json and the time series from timeseries.parquet; samples the run did not
+    out of metrics.json and the time series out of timeseries.parquet; samples the run did not
     write (after a divergence) are NaN, as in the Result the run had.
     """
     import numpy as np
