@@ -199,10 +199,7 @@ def run_to_dir(
 def redraw(run_dir: Path) -> list[str]:
     """Redraw figures/ and the 3-D views of a ppcrl run folder from its time series; the
     folder's marker is updated. ScenarioError if it is not a run folder ppcrl wrote."""
-    import json as _json
-
-    from ppcrl import atomic
-    from ppcrl.run_folder import MARKER, load_run, ours
+    from ppcrl.run_folder import load_run, mark, ours
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir() or not ours(run_dir):
@@ -212,8 +209,5 @@ def redraw(run_dir: Path) -> list[str]:
         raise ScenarioError("run folder", f"{run_dir} has no time series to draw")
     paths = res.save_figures(run_dir / "figures")
     write_views(res, run_dir)
-    files = sorted(
-        p.relative_to(run_dir).as_posix() for p in run_dir.rglob("*") if p.name != MARKER
-    )
-    atomic.write_text(run_dir / MARKER, _json.dumps({"files": files}, indent=1) + "\n")
+    mark(run_dir)
     return [*paths, str(run_dir / "figures" / "trajectories_3d.png")]

@@ -138,10 +138,15 @@ def discard(r: Reservation) -> None:
     _remove_created(r.created)
 
 
+def mark(folder: Path) -> None:
+    """Write the marker listing every path now in `folder` as ppcrl's."""
+    files = sorted(_relative_paths(folder) - {MARKER})
+    atomic.write_text(folder / MARKER, json.dumps({"files": files}, indent=1) + "\n")
+
+
 def put_in_place(r: Reservation) -> None:
     """Mark `tmp` as a ppcrl run and move it onto `out` (replacing a previous run there)."""
-    files = sorted(_relative_paths(r.tmp))
-    atomic.write_text(r.tmp / MARKER, json.dumps({"files": files}, indent=1) + "\n")
+    mark(r.tmp)
     out = _absolute(r.out)
     check_target(r.out)  # again: the folder may have changed while the run ran
     if out.exists() and atomic.exchange(r.tmp, out):

@@ -10,6 +10,7 @@ variant (`ppcrl.core.variants`) has its own copies, with its constants.
 from ppcrl.core import layout as L
 from ppcrl.core.agent import load, store
 from ppcrl.core.controller import leader_velocity
+from ppcrl.core.jit import jit_internal
 from ppcrl.core.libm import sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
 from ppcrl.core.record import CH, LEAD, LRATE, LVX, LVY, LVZ, SH
@@ -41,17 +42,23 @@ def store_all(rec, n, agents, m, S, CA, CC, PH_, CMD, ACC_):
         store(rec, agents[li], n, agents[li], S, CA, CC, PH_, CMD, ACC_)
 
 
+@jit_internal
+def segment_at(SEG, RIP, r, t):
+    """Index of run r's path segment in force at t: the last whose start ≤ t + 1e-9."""
+    seg = 0
+    for sidx in range(RIP[L.R_NSEG, r]):
+        if SEG[sidx, L.SEG_START, r] <= t + 1e-9:
+            seg = sidx
+    return seg
+
+
 def leaders_to_agents(rec, n, agents, m, IP, LS, SEG, RIP, t):
     """Each agent's leader packet: its run's leader state, velocity and course cos/sin, and
     the course rate of the path's segment in force at t."""
     for li in range(m):
         i = agents[li]
         r = IP[L.RUN, i]
-        seg = 0
-        for sidx in range(RIP[L.R_NSEG, r]):
-            if SEG[sidx, L.SEG_START, r] <= t + 1e-9:
-                seg = sidx
-        rec[LRATE * n + i] = SEG[seg, L.SEG_RATE, r]
+        rec[LRATE * n + i] = SEG[segment_at(SEG, RIP, r, t), L.SEG_RATE, r]
         for c in range(6):
             rec[(LEAD + c) * n + i] = LS[c, r]
         lvx, lvy, lvz = leader_velocity(LS[3, r], LS[4, r], LS[5, r])
@@ -124,10 +131,7 @@ def leaders_step(LS, SEG, RIP, RP, live, t, dt):
     for r in range(LS.shape[1]):
         if not live[r]:
             continue
-        seg = 0
-        for sidx in range(RIP[L.R_NSEG, r]):
-            if SEG[sidx, L.SEG_START, r] <= t + 1e-9:
-                seg = sidx
+        seg = segment_at(SEG, RIP, r, t)
         nx, ny, nz, nv, npsi, nth = leader_rk4(
             LS[0, r],
             LS[1, r],

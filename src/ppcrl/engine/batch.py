@@ -13,7 +13,6 @@ import numpy as np
 
 from ppcrl.core import layout as L
 from ppcrl.core.arrays import Acc, Params, State
-from ppcrl.engine import path
 from ppcrl.engine.padding import padded, padded_empty, padded_full
 from ppcrl.engine.setup import Resolved
 from ppcrl.errors import ScenarioError
@@ -159,7 +158,7 @@ def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, Segments]:
     rp[L.GUST_F] = wind.gust_frequency_hz
     rp[L.TURB_SD : L.TURB_SD + 3] = wind.turbulence_sigma
     rp[L.TURB_TAU] = wind.turbulence_tau_s if any(wind.turbulence_sigma) else 0.0
-    segs = path.segments(ld, r.scenario.sim.duration)
+    segs = list(r.segments)
     rip = np.array([r.run_key, len(segs), 0, r.count], dtype=np.int64)
     return rp, rip, segs
 

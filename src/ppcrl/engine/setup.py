@@ -42,6 +42,9 @@ class Resolved:
     keys: np.ndarray  # (M,) int64 random keys
     run_key: int
     frame_leader: bool = False
+    #: the leader's path as the engine flies it: (start s, speed m/s, course rate rad/s,
+    #: pitch rad) rows (`ppcrl.engine.path.segments`: ramps and missions compiled)
+    segments: tuple[tuple[float, float, float, float], ...] = ()
 
     @property
     def count(self) -> int:
@@ -116,7 +119,7 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
 def _resolve(sc: Scenario) -> Resolved:
     from ppcrl.engine import path
 
-    path.segments(sc.leader, sc.sim.duration)  # a path the engine can hold, or one line
+    segs = tuple(path.segments(sc.leader, sc.sim.duration))  # or one line naming the field
     rng = np.random.default_rng(sc.sim.seed)
     lead = sc.leader
     lpos = np.array(lead.position, dtype=float)
@@ -249,4 +252,5 @@ def _resolve(sc: Scenario) -> Resolved:
         keys=keys,
         run_key=run_key,
         frame_leader=frame_leader,
+        segments=segs,
     )
