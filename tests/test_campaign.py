@@ -456,3 +456,25 @@ def test_workers_and_scheduler_are_checked_first(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match=r"^--scheduler: must look like"):
         run_campaign(spec, tmp_path / "b", scheduler="foo://bar")
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_a_case_axis_applies_each_case_edits_and_checks_them(tmp_path: Path) -> None:
+    plan = load_plan("robustness")
+    labels = [s.label for s in plan.settings]
+    j = labels.index("information=neighbours 45% edge loss 0.2")
+    _, _, values, raw = plan.scenario_raw(j)
+    assert values["case.information"] == "neighbours 45% edge loss 0.2"
+    sc = ppcrl.scenario.load.validate(raw)
+    assert sc.communication.information == "neighbours"
+    assert sc.link.loss_probability == 0.2 and sc.followers.initial_error_fraction == 0.45
+    base = ppcrl.scenario.load.validate(plan.scenario_raw(0)[3])  # the baseline: no edits
+    assert base.communication.information == "leader" and base.link.loss_probability == 0.0
+    spec = tmp_path / "cases.toml"
+    spec.write_text(
+        'name = "c"\nscenario = "paper"\ncontrollers = ["ppc-rl"]\nruns = 2\n'
+        '[[vary]]\nfield = "case.graph"\n[vary.cases]\nfine = {}\n'
+        'cut = { "communication.edges" = [[0, 1], [2, 3]] }\n'
+    )
+    with pytest.raises(ScenarioError, match="UAV 2 is cut off") as err:
+        load_plan(spec)
+    assert err.value.field == "vary.0.cases.cut"

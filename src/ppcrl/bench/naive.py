@@ -48,13 +48,14 @@ def check_supported(batch: Batch) -> None:
         or RP[L.GUST_A : L.GUST_A + 3].any()
         or RP[L.TURB_TAU].any()
         or np.isfinite(P[L.LOST_AT]).any()
+        or IP[L.NBR].any()
     ):
         raise ValueError("the baselines support fault-free scenarios only")
 
 
 def records(batch: Batch, f: types.SimpleNamespace) -> list[np.ndarray]:
     """One record per follower of the (single-run) batch, loaded as the engine loads it."""
-    P, IP, RP, _, _, centres, widths = batch.params
+    P, IP, RP, _, _, centres, widths, _, _ = batch.params
     st = batch.state
     S0, CA0, CC0, PH0 = (np.array(a) for a in (st.S, st.CA, st.CC, st.PH))
     m = S0.shape[1]
@@ -138,7 +139,7 @@ def run_naive(batch: Batch, steps: int, exact: bool = False) -> np.ndarray:
     (the engine's bits) instead of calling Python's `math`.
     """
     f, recs, steady = setup(batch, exact)
-    _, _, RP, RIP, SEG, _, _ = batch.params
+    _, _, RP, RIP, SEG, _, _, _, _ = batch.params
     dt = batch.dt
     lead = np.array(batch.state.LS[:, 0])
     trajectory = []  # what a script would keep for its plots

@@ -25,7 +25,7 @@ def run_reference(
 ) -> tuple[np.ndarray, int]:
     """Final (M, 6) follower states after `steps` steps and the number of RHS evaluations."""
     f, recs, steady = setup(batch)
-    P, _, RP, RIP, SEG, _, _ = batch.params
+    P, _, RP, RIP, SEG, _, _, _, _ = batch.params
     m = len(recs)
     dt = batch.dt
     y = np.concatenate([np.array(batch.state.LS[:, 0]), *(rec[:NSTATE] for rec in recs)])

@@ -81,8 +81,18 @@ class Plan:
     def scenario_raw(self, j: int) -> tuple[int, int, dict[str, Any], dict[str, Any]]:
         """(setting, seed, values, the run's raw scenario dict) of run j."""
         setting, seed, values = self.run_values(j)
-        raw = apply_overrides(self.base, {"sim.seed": seed, **values})
+        raw = apply_overrides(self.base, {"sim.seed": seed, **self.edits(values)})
         return setting, seed, values, raw
+
+    def edits(self, values: dict[str, Any]) -> dict[str, Any]:
+        """The scenario edits of a run's values: a case axis gives its case's edits."""
+        out: dict[str, Any] = {}
+        for v in self.spec.vary:
+            if v.cases is not None:
+                out.update(v.cases[values[v.field]])
+            elif v.field in values:
+                out[v.field] = values[v.field]
+        return out
 
 
 def _given(x: float | None) -> float:
@@ -168,6 +178,13 @@ def prepare(spec: CampaignSpec, spec_dir: Path | None) -> Plan:
         where = "set" if err.field == "scenario" else f"set.{err.field}"
         raise ScenarioError(where, err.rule) from None
     for n, v in enumerate(spec.vary):
+        if v.cases is not None:
+            for name, edits in v.cases.items():
+                try:
+                    _check_scenario(apply_overrides(base, edits))
+                except ScenarioError as err:
+                    raise ScenarioError(f"vary.{n}.cases.{name}", str(err)) from None
+            continue
         try:
             trial = apply_overrides(base, {v.field: _representative(v)})
         except ScenarioError as err:

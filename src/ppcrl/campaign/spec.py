@@ -25,6 +25,10 @@ how many runs each controller gets::
     low = 0.0
     high = 0.1
 
+    [[vary]]                           # named cases, each a set of edits; field names the column
+    field = "case.information"
+    cases = { leader = {}, neighbours = { "communication.information" = "neighbours" } }
+
 Errors are one line, 'field: rule', like the scenario loader's.
 """
 
@@ -76,12 +80,23 @@ class Vary(Strict):
     mean: float | None = None
     sigma: float | None = Field(None, ge=0)
     choices: list[Value] | None = Field(None, min_length=1)
+    cases: dict[Text, dict[str, Any]] | None = Field(
+        None,
+        min_length=1,
+        description="named sets of edits ('case' = {dotted.path = value, …}): a grid over "
+        "the case names; `field` then only names the column",
+    )
 
     @model_validator(mode="after")
     def _one_kind(self) -> "Vary":
         parts = self.field.split(".")
         if not all(parts) or len(parts) < 2:
             raise ValueError(f"field '{self.field}' must be a dotted path like sim.duration")
+        if self.cases is not None:
+            if self.values is not None or self.distribution is not None:
+                raise ValueError("give cases alone, without values or a distribution")
+            self.values = list(self.cases)
+            return self
         given = {
             k for k in ("low", "high", "mean", "sigma", "choices") if getattr(self, k) is not None
         }

@@ -16,6 +16,8 @@ class Params(NamedTuple):
     SEG: np.ndarray  # (S, 4, R) leader segments
     centres: np.ndarray  # (L, 3), or (L, 6) = [c, c] with the literal law
     widths: np.ndarray  # (L,)
+    EDGE: np.ndarray  # (NEDGE, E) edge windows (s); E ≥ 1 (a dummy edge without a graph)
+    EDGEI: np.ndarray  # (NEDGEI, E) edge sources
 
 
 class State(NamedTuple):
@@ -34,6 +36,8 @@ class State(NamedTuple):
     GUST: np.ndarray  # (3, R) turbulence state (m/s)
     LH: np.ndarray  # (Dl, 6, R) leader history (link delay)
     RW: np.ndarray  # (9, R) the run's wind at t, t + dt/2, t + dt (scratch)
+    EPKT: np.ndarray  # (7, E) last packet each edge delivered (x … θ of its source, time; −1: none)
+    AH: np.ndarray  # (Dh, 6, N) agents' state history (the edges' delay)
 
 
 class Acc(NamedTuple):

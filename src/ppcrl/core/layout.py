@@ -93,6 +93,14 @@ LEAD_DELAY = _i("lead_delay")  # leader-state communication delay (steps)
 DIST_ON = _i("dist_on")  # 1 if l(t) is not identically zero
 MEAS_ON = _i("meas_on")  # 1 if any measurement fault is active
 EXTRAP = _i("extrapolate")  # 1: extrapolate a held leader packet by its velocity
+#: 1: the packet is formed from the neighbours' states over the communication graph
+#: (`ppcrl.core.neighbours`), 0: it is the leader's (the paper's)
+NBR = _i("neighbours")
+#: with neighbours: 1 a message carries its sender's own velocity, 0 its estimate of the
+#: leader's (`communication.velocity`)
+NBR_OWN = _i("neighbours_own_velocity")
+EDGE_FIRST = _i("edge_first")  # the agent's in-edges: columns EDGE_FIRST … of the edge arrays
+EDGE_COUNT = _i("edge_count")
 NI = _i.size
 
 # ---- per-run float parameters RP (NRP, R) ----
@@ -113,7 +121,19 @@ R_KEY = _ri("key")
 R_NSEG = _ri("segments")
 R_FIRST = _ri("first")  # first agent column of the run
 R_COUNT = _ri("count")  # number of followers in the run
+R_NBR = _ri("neighbours")  # 1: the run's followers use neighbour information
 NRI = _ri.size
+
+# ---- edges of the communication graph: float EDGE (NEDGE, E), int EDGEI (NEDGEI, E);
+# each agent's in-edges are consecutive (IP rows EDGE_FIRST, EDGE_COUNT)
+_e = Rows()
+E_ON = _e("on")  # the edge carries information for t in [on, off) (s): switching graphs
+E_OFF = _e("off")
+NEDGE = _e.size
+_ei = Rows()
+E_SRC = _ei("source")  # the sending agent's column, or −1: the leader
+E_DST = _ei("receiver")  # the receiving agent's column
+NEDGEI = _ei.size
 
 # ---- leader segments SEG (S, 4, R): start time (s), speed (m/s), course rate (rad/s), pitch (rad)
 _sg = Rows()

@@ -3,7 +3,8 @@
 A step of follower i at sample k (t = k dt) is, in order:
 
 1. `measure` (only when the batch has faults): the leader packet (link delay and loss,
-   optional extrapolation), the measured position (bias, drift, noise, delay) and the
+   optional extrapolation; with neighbour information the packet `ppcrl.core.tile` formed
+   from the neighbours' states), the measured position (bias, drift, noise, delay) and the
    disturbance d(t) = wind + l(t) at t, t + dt/2 and t + dt. Without faults the driver
    fills the same rows with the leader's true state and the wind.
 2. `control`: funnel (7), transformed error (8), RBF basis, the law — the position-error
@@ -162,17 +163,18 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
     drift state, MH (D, 3, N) the measurement history, LH (D, 6, R) the leader history
     (sample k already written), RW (9, R) the run's wind at t, t + dt/2, t + dt.
     """
-    key = IP[L.KEY, i]
-    dl = IP[L.LEAD_DELAY, i]
-    ks = k - dl if k >= dl else 0
-    received = True
-    if P[L.LOSS_P, i] > 0.0 and k > 0:
-        received = uniform(key, k, 1) >= P[L.LOSS_P, i]
-    if received:
-        Dl = LH.shape[0]
-        for c in range(6):
-            PKT[c, i] = LH[ks % Dl, c, r]
-        PKT[6, i] = ks * dt
+    if IP[L.NBR, i] == 0:  # the leader's packet; with neighbours `tile._neighbours` made it
+        key = IP[L.KEY, i]
+        dl = IP[L.LEAD_DELAY, i]
+        ks = k - dl if k >= dl else 0
+        received = True
+        if P[L.LOSS_P, i] > 0.0 and k > 0:
+            received = uniform(key, k, 1) >= P[L.LOSS_P, i]
+        if received:
+            Dl = LH.shape[0]
+            for c in range(6):
+                PKT[c, i] = LH[ks % Dl, c, r]
+            PKT[6, i] = ks * dt
     l0 = PKT[0, i]
     l1 = PKT[1, i]
     l2 = PKT[2, i]

@@ -38,11 +38,12 @@ from ppcrl.core.record import (
     NB,
     NODES,
     TRUE_LEAD,
+    V,
     X,
     Y,
     Z,
 )
-from ppcrl.core.rng import normal
+from ppcrl.core.rng import normal, uniform
 from ppcrl.core.step import (
     control,
     draws,
@@ -99,8 +100,8 @@ def advance_tiles(
     for the largest group by `ppcrl.core.variants.scratch` (allocated in Python).
     """
     _, _, _, _, _, _, _, agents_all, lfirst, lcount, live, _, _ = scratch
-    P, _, _, RIP, _, _, _ = params
-    _, _, _, _, _, _, _, ALIVE, _, _, _, _, _ = state
+    P, RIP = params.P, params.RIP
+    ALIVE = state.ALIVE
     ACC_, RACC = acc
     cfg = (n, dt, steady_from, log_every, sep_every)
     for g in range(groups.shape[0] - 1):
@@ -164,8 +165,8 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
         tile_draws,
     ) = scratch
     nrow = NODES + NB * NN
-    P, IP, RP, RIP, SEG, centres, widths = params
-    S, CA, CC, PH_, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW = state
+    P, IP, RP, RIP, SEG, centres, widths, EDGE, EDGEI = params
+    S, CA, CC, PH_, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, EPKT, AH = state
     ACC_, RACC = acc
     LOG, LLOG = logs
     Dl = LH.shape[0]
@@ -286,6 +287,28 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
                         buf[pa + (LEAD + c) * T] = rbuf[q + (R_LS + c) * T]
                     for c in range(5):
                         buf[pa + (LVX + c) * T] = rbuf[q + (R_LV + c) * T]
+            if FAULTS and RIP[L.R_NBR, g0 + rr] == 1 and live[rr]:
+                first = lfirst[rr]
+                _neighbours(
+                    buf,
+                    pos,
+                    first,
+                    first + lcount[rr],
+                    agents,
+                    g0 + rr,
+                    k,
+                    t,
+                    dt,
+                    P,
+                    IP,
+                    EDGE,
+                    EDGEI,
+                    EPKT,
+                    AH,
+                    LH,
+                    PKT,
+                    ALIVE,
+                )
         # ---- (2) per tile of agents
         for tl in range(ntile):
             b0 = tl * nrow * T
@@ -449,6 +472,100 @@ def _wind(RP, GUST, RW, r, t, dt):
             if RP[L.GUST_A + ax, r] != 0.0:
                 w += RP[L.GUST_A + ax, r] * sin(2.0 * math.pi * RP[L.GUST_F, r] * th_)
             RW[3 * h + ax, r] = w
+
+
+def _neighbours(
+    buf, pos, first, last, agents, r, k, t, dt, P, IP, EDGE, EDGEI, EPKT, AH, LH, PKT, ALIVE
+):
+    """The packets of run r's agents (lanes first … last−1) from their in-neighbours at
+    sample k: neighbour information (`communication.information = "neighbours"`).
+
+    What each agent sends at k goes into the history AH first: its position at k and, as
+    its velocity, its estimate of the leader's (speed, course, pitch) from step k − 1 (its
+    packet's; `communication.velocity = "estimate"`, a distributed observer of the leader's
+    velocity) or its own (v, ψ, θ) at k ("own"). Then for agent i each in-edge e in force
+    at t (E_ON ≤ t < E_OFF) delivers its source's message of sample k − d (d: i's link
+    delay; the leader's true state from LH) unless the source is lost or the draw of i's
+    key at (k, stream 100 + e's rank among i's in-edges) falls below i's loss probability;
+    an edge that has never delivered always does. EPKT keeps what each edge last
+    delivered. Over the d_i edges that have delivered, the packet is the reference point's
+    estimate q_i = mean(p_j − δ_j) (the leader's δ is 0; each p_j extrapolated over its age
+    when i extrapolates), the mean velocity as (speed, course, pitch), and time t: so
+    ω_i = p_i − q_i − δ_i is the normalised consensus error (1/d_i) Σ_j (p_i − p_j −
+    (δ_i − δ_j)) (docs/design.md). In the leader frame the mean slot turns with the mean
+    course (and, with "own" velocities, the slots' turning is taken out of the mean
+    velocity). With no edge delivered yet, the last packet stays (`measure` ages it).
+    """
+    Dh = AH.shape[0]
+    Dl = LH.shape[0]
+    for a in range(first, last):
+        i = agents[a]
+        pa = pos[a]
+        own = IP[L.NBR_OWN, i] == 1
+        for c in range(3):
+            AH[k % Dh, c, i] = buf[pa + (X + c) * T]
+            AH[k % Dh, 3 + c, i] = buf[pa + (V + c) * T] if own else PKT[3 + c, i]
+    for a in range(first, last):
+        i = agents[a]
+        dl = IP[L.LEAD_DELAY, i]
+        ks = k - dl if k >= dl else 0
+        lossp = P[L.LOSS_P, i]
+        extrap = IP[L.EXTRAP, i] == 1
+        e1 = IP[L.EDGE_FIRST, i]
+        w = 0.0
+        px = py = pz = vx = vy = vz = df = dr = du = 0.0
+        for e in range(e1, e1 + IP[L.EDGE_COUNT, i]):
+            if not (EDGE[L.E_ON, e] <= t + 1e-9 and t + 1e-9 < EDGE[L.E_OFF, e]):
+                continue
+            src = EDGEI[L.E_SRC, e]
+            got = src < 0 or ALIVE[src] == 1.0
+            if got and lossp > 0.0 and EPKT[6, e] >= 0.0:
+                got = uniform(IP[L.KEY, i], k, 100 + (e - e1)) >= lossp
+            if got:
+                for c in range(6):
+                    EPKT[c, e] = LH[ks % Dl, c, r] if src < 0 else AH[ks % Dh, c, src]
+                EPKT[6, e] = ks * dt
+            if EPKT[6, e] < 0.0:
+                continue
+            ex, ey, ez = leader_velocity(EPKT[3, e], EPKT[4, e], EPKT[5, e])
+            age = t - EPKT[6, e] if extrap else 0.0
+            px += EPKT[0, e] + age * ex
+            py += EPKT[1, e] + age * ey
+            pz += EPKT[2, e] + age * ez
+            vx += ex
+            vy += ey
+            vz += ez
+            if src >= 0:
+                df += P[L.OFF, src]
+                dr += P[L.OFF + 1, src]
+                du += P[L.OFF + 2, src]
+            w += 1.0
+        if w == 0.0:
+            continue
+        inv = 1.0 / w
+        vx *= inv
+        vy *= inv
+        vz *= inv
+        tx = df * inv
+        ty = dr * inv
+        if P[L.FRAME, i] != 0.0:  # the mean slot turns with the mean course
+            hn = math.sqrt(vx * vx + vy * vy)
+            ch = vx / hn if hn > 0.0 else 1.0
+            sh = vy / hn if hn > 0.0 else 0.0
+            f = tx
+            tx = f * ch - ty * sh
+            ty = f * sh + ty * ch
+            if IP[L.NBR_OWN, i] == 1:  # own velocities include the slots' turning
+                rate = buf[pos[a] + LRATE * T]
+                vx += rate * ty
+                vy -= rate * tx
+        PKT[0, i] = px * inv - tx
+        PKT[1, i] = py * inv - ty
+        PKT[2, i] = pz * inv - du * inv
+        PKT[3, i] = math.sqrt(vx * vx + vy * vy + vz * vz)
+        PKT[4, i] = math.atan2(vy, vx)
+        PKT[5, i] = math.atan2(vz, math.sqrt(vx * vx + vy * vy))
+        PKT[6, i] = t
 
 
 def _turbulence(RP, RIP, GUST, r, k, dt):

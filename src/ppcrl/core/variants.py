@@ -87,8 +87,10 @@ _LANE_LOOPS = (
 )
 #: the batch, logs, work arrays and run settings as the kernel passes them to `_segment`
 _BA = nbt.Array(nbt.boolean, 1, "C")
-_PARAMS = nbt.NamedTuple((_P2, _I2, _P2, _I2, _P3, _C2, _A), Params)
-_STATE = nbt.NamedTuple((_P2, _P3, _P3, _A, _P2, _P2, _P2, _A, _P3, _P2, _P2, _P3, _P2), State)
+_PARAMS = nbt.NamedTuple((_P2, _I2, _P2, _I2, _P3, _C2, _A, _P2, _I2), Params)
+_STATE = nbt.NamedTuple(
+    (_P2, _P3, _P3, _A, _P2, _P2, _P2, _A, _P3, _P2, _P2, _P3, _P2, _P2, _P3), State
+)
 _ACC = nbt.NamedUniTuple(_P2, 2, Acc)
 _SCRATCH = nbt.Tuple((_A, _A, _IA, _IA, _BA, _A, _IA, _IA, _IA, _IA, _BA, _NEAR, _IA))
 _CFG = nbt.Tuple((_I, _F, _I, _I, _I))
@@ -124,7 +126,7 @@ CALLS = {
     for index, (name, argtypes, restype) in enumerate(BY_ADDRESS)
 }
 #: the scalar parts compiled into the kernel
-_PARTS = ("_wind", "_turbulence")
+_PARTS = ("_wind", "_turbulence", "_neighbours")
 
 #: seconds to wait for a lane loop the helper is compiling (one takes ≈ 0.1–2 s) before
 #: compiling it here instead: a helper that hangs must not hang this process

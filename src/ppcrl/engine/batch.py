@@ -43,7 +43,8 @@ class Batch:
 
 def fault_signature(r: Resolved) -> tuple[bool, ...]:
     """Which fault models the run has on: noise, bias, drift, sensor delay, link delay,
-    extrapolation, packet loss, l(t), gusts, turbulence — what sets the flags and rows
+    extrapolation, packet loss, l(t), gusts, turbulence, neighbour information — what sets
+    the flags and rows
     `has_faults` reads (`_fill_agent_params`, `_run_params`; tests/test_tiles.py checks
     that the two agree)."""
     sc = r.scenario
@@ -59,6 +60,7 @@ def fault_signature(r: Resolved) -> tuple[bool, ...]:
         bool(np.any(r.dist != 0.0)),
         any(a != 0.0 for a in wind.gust_amplitude),
         bool(any(wind.turbulence_sigma) and wind.turbulence_tau_s > 0),
+        r.neighbours,
     )
 
 
@@ -68,8 +70,9 @@ def run_has_faults(r: Resolved) -> bool:
 
 
 def has_faults(batch: "Batch") -> bool:
-    """Whether any sensor, link, disturbance or gust fault is on in the batch's arrays (the
-    kernel variant with the fault pre-step is then needed)."""
+    """Whether any sensor, link, disturbance or gust fault, or neighbour information, is on
+    in the batch's arrays (the kernel variant with the fault pre-step is then needed: its
+    packet is what the controller sees in place of the leader's true state)."""
     P, IP, RP = batch.params.P, batch.params.IP, batch.params.RP
     return bool(
         IP[L.MEAS_ON].any()
@@ -79,6 +82,7 @@ def has_faults(batch: "Batch") -> bool:
         or (P[L.LOSS_P] > 0.0).any()
         or (RP[L.GUST_A : L.GUST_A + 3] != 0.0).any()
         or (RP[L.TURB_TAU] > 0.0).any()
+        or IP[L.NBR].any()
     )
 
 
@@ -137,6 +141,26 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     meas = sen.noise_sigma_m > 0 or any(sen.bias_m) or sen.drift_sigma_m > 0 or sen.delay_s > 0
     IP[L.MEAS_ON] = int(meas)
     IP[L.EXTRAP] = int(link.extrapolate)
+    IP[L.NBR] = int(r.neighbours)
+    IP[L.NBR_OWN] = int(r.neighbours and sc.communication.velocity == "own")
+
+
+def _fill_edges(
+    EDGE: np.ndarray, EDGEI: np.ndarray, IP: np.ndarray, r: Resolved, c0: int, e0: int
+) -> int:
+    """Run r's edges into columns e0 … of the edge arrays (sources as batch columns, its
+    agents at c0 …) and each agent's in-edge range into IP (NI, m); returns the next free
+    column."""
+    pairs, win = r.edges, r.edge_windows
+    ne = pairs.shape[0]
+    EDGE[L.E_ON, e0 : e0 + ne] = win[:, 0]
+    EDGE[L.E_OFF, e0 : e0 + ne] = win[:, 1]
+    EDGEI[L.E_SRC, e0 : e0 + ne] = np.where(pairs[:, 0] < 0, -1, pairs[:, 0] + c0)
+    EDGEI[L.E_DST, e0 : e0 + ne] = pairs[:, 1] + c0
+    counts = np.bincount(pairs[:, 1], minlength=r.count) if ne else np.zeros(r.count, int)
+    IP[L.EDGE_COUNT] = counts
+    IP[L.EDGE_FIRST] = e0 + np.concatenate([[0], np.cumsum(counts)[:-1]])
+    return e0 + ne
 
 
 Segments = list[tuple[float, float, float, float]]
@@ -159,7 +183,9 @@ def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, Segments]:
     rp[L.TURB_SD : L.TURB_SD + 3] = wind.turbulence_sigma
     rp[L.TURB_TAU] = wind.turbulence_tau_s if any(wind.turbulence_sigma) else 0.0
     segs = list(r.segments)
-    rip = np.array([r.run_key, len(segs), 0, r.count], dtype=np.int64)
+    rip = np.zeros(L.NRI, dtype=np.int64)
+    rip[L.R_KEY], rip[L.R_NSEG], rip[L.R_COUNT] = r.run_key, len(segs), r.count
+    rip[L.R_NBR] = int(r.neighbours)
     return rp, rip, segs
 
 
@@ -188,11 +214,16 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     CA = padded_empty((nodes, 3, n))
     CC = padded_empty((nodes, 3, n))
     PH = np.empty(n)
+    ne = sum(r.edges.shape[0] for r in runs)
+    EDGE = padded_full((L.NEDGE, max(ne, 1)), 0.0)
+    EDGEI = padded_full((L.NEDGEI, max(ne, 1)), -1, np.int64)
     rps, rips, segs_all = [], [], []
     col = 0
+    e0 = 0
     for j, r in enumerate(runs):
         c0, c1 = col, col + r.count
         _fill_agent_params(P[:, c0:c1], IP[:, c0:c1], r, j)
+        e0 = _fill_edges(EDGE, EDGEI, IP[:, c0:c1], r, c0, e0)
         S[:, c0:c1] = r.init.T
         CA[:, :, c0:c1] = r.actor0.T[:, None, :]
         CC[:, :, c0:c1] = r.critic0.T[:, None, :]
@@ -212,6 +243,8 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     CMD = padded(S[3:6])
     DRIFT = padded_full((3, n), 0.0)
     PKT = padded_full((7, n), 0.0)
+    # with neighbours, a follower's first estimate of the leader's velocity is its own
+    PKT[3:6] = np.where(IP[L.NBR] == 1, S[3:6], 0.0)
     ALIVE = np.ones(n)
     dm = int(IP[L.MEAS_DELAY].max()) + 1
     MH = padded_full((dm, 3, n) if dm > 1 else (1, 3, 1), 0.0)
@@ -231,8 +264,11 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
         centres6 = np.ascontiguousarray(np.hstack([centres, centres]))
     else:
         centres6 = centres
-    params = Params(P, IP, RP, RIP, SEG, centres6, np.array(first.widths, order="C"))
-    state = State(S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW)
+    EPKT = padded_full((7, max(ne, 1)), -1.0)
+    dh = int(IP[L.LEAD_DELAY, IP[L.NBR] == 1].max(initial=0)) + 1
+    AH = padded_full((dh, 6, n) if ne else (1, 6, 1), 0.0)
+    params = Params(P, IP, RP, RIP, SEG, centres6, np.array(first.widths, order="C"), EDGE, EDGEI)
+    state = State(S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, EPKT, AH)
     return Batch(
         runs=runs,
         dt=dt,

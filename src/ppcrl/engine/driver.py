@@ -46,7 +46,7 @@ def pad_batch(batch: Batch) -> None:
     there): values are unchanged, and arrays are replaced one at a time so the extra memory
     is at most one array.
     """
-    pi = (0, 1, 2, 3, 4)  # P, IP, RP, RIP, SEG (centres and widths stay as they are)
+    pi = (0, 1, 2, 3, 4, 7, 8)  # P, IP, RP, RIP, SEG, EDGE, EDGEI (not centres, widths)
     params = list(batch.params)
     for j in pi:
         if not is_padded(params[j]):

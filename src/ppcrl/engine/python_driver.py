@@ -71,11 +71,13 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
     """Advance a freshly built batch over its horizon with `plant` (see module)."""
     if has_faults(batch):
         raise ScenarioError(
-            "plant", "a Python plant runs batches without sensor, link or gust faults"
+            "plant",
+            "a Python plant runs batches without sensor, link or gust faults or neighbour "
+            "information",
         )
     n, dt = batch.steps, batch.dt
-    P, IP, RP, RIP, SEG, centres, widths = batch.params
-    S, CA, CC, PH_, CMD, _, _, ALIVE, _, LS, GUST, _, _ = batch.state
+    P, IP, RP, RIP, SEG, centres, widths, _, _ = batch.params
+    S, CA, CC, PH_, CMD, _, _, ALIVE, _, LS, GUST, _, _, _, _ = batch.state
     ACC, RACC = batch.acc
     nodes = centres.shape[0]
     literal = bool((IP[L.KIND] == L.LITERAL).any())

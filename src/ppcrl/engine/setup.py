@@ -6,7 +6,7 @@ from it, so a seed fixes the run bit for bit.
 """
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,6 +45,12 @@ class Resolved:
     #: the leader's path as the engine flies it: (start s, speed m/s, course rate rad/s,
     #: pitch rad) rows (`ppcrl.engine.path.segments`: ramps and missions compiled)
     segments: tuple[tuple[float, float, float, float], ...] = ()
+    #: neighbour information (`communication.information`): the controller's error is the
+    #: consensus error over `edges` (E, 2) (source, receiver; −1 the leader) in their
+    #: windows (E, 2) (on, off s), `ppcrl.engine.graph`; without it both are empty
+    neighbours: bool = False
+    edges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    edge_windows: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     @property
     def count(self) -> int:
@@ -117,7 +123,7 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
 
 
 def _resolve(sc: Scenario) -> Resolved:
-    from ppcrl.engine import path
+    from ppcrl.engine import graph, path
 
     segs = tuple(path.segments(sc.leader, sc.sim.duration))  # or one line naming the field
     rng = np.random.default_rng(sc.sim.seed)
@@ -187,16 +193,24 @@ def _resolve(sc: Scenario) -> Resolved:
             err0[i] = listed_err[i]
         elif frac is not None:
             err0[i] = drawn[i] * frac * mu0[i]
+    neighbours = sc.communication.information == "neighbours"
+    if neighbours:
+        pairs, windows = graph.compile_graph(sc.communication, m)
+    else:
+        pairs, windows = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2))
+    # the error the funnel takes: the true one, or the consensus error with neighbours
+    seen0 = graph.consensus_error(err0, pairs, windows) if neighbours else err0
     if sc.funnel.size_from_initial:
-        mu0 = np.maximum(mu0, sc.funnel.initial_margin * np.abs(err0))
-    bad = np.argwhere(np.abs(err0) >= mu0)
+        mu0 = np.maximum(mu0, sc.funnel.initial_margin * np.abs(seen0))
+    bad = np.argwhere(np.abs(seen0) >= mu0)
     if bad.size:
         i, k = (int(v) for v in bad[0])
         where = f"followers.uavs.{i}" if fl.uavs is not None else f"followers (UAV {i})"
+        what = "consensus error" if neighbours else "initial error"
         raise ScenarioError(
             where,
-            f"UAV {i + 1} starts outside its funnel on {AXES[k]}: initial error "
-            f"{err0[i, k]:.2f} m, bound |ω(0)| < ζ(0) = {mu0[i, k]:.2f} m "
+            f"UAV {i + 1} starts outside its funnel on {AXES[k]}: {what} "
+            f"{seen0[i, k]:.2f} m, bound |ω(0)| < ζ(0) = {mu0[i, k]:.2f} m "
             f"({len(bad)} axis/UAV pairs in all); set funnel.size_from_initial = true "
             "to size the funnel from the initial errors",
         )
@@ -253,4 +267,12 @@ def _resolve(sc: Scenario) -> Resolved:
         run_key=run_key,
         frame_leader=frame_leader,
         segments=segs,
+        neighbours=neighbours,
+        edges=_frozen(pairs),
+        edge_windows=_frozen(windows),
     )
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a

@@ -155,7 +155,13 @@ def format_validation_error(
         msg = f"unknown key (not part of {schema})"
     elif first["type"] == "missing":
         msg = "is required"
+    named = _NAMED.match(msg) if loc == top else None
+    if named:  # a cross-section check names its own field: 'communication.edges: …'
+        return ScenarioError(named.group(1), named.group(2))
     return ScenarioError(loc, msg)
+
+
+_NAMED = re.compile(r"^([a-z_]+(?:\.[a-z0-9_]+)+): (.+)$")
 
 
 _TYPE_TAG = re.compile(r"^[a-z][a-z0-9_-]*(\[.*\])?$")

@@ -339,6 +339,105 @@ class Formation(Strict):
     )
 
 
+#: a directed edge [from, to] of the communication graph: 0 the leader, 1 … M the followers
+#: (UAV numbers as in figures); information flows from → to
+Edge = Annotated[list[Annotated[int, Field(ge=0, le=INT_MAX)]], Field(min_length=2, max_length=2)]
+GraphKind = Literal["star", "chain", "tree"]
+
+
+class Switch(Strict):
+    at_s: float = Field(gt=0, le=36000, description="the graph in force from this time on (s)")
+    graph: GraphKind | None = Field(None, description="star | chain | tree (or give edges)")
+    edges: list[Edge] | None = Field(None, description="[from, to] pairs (0: the leader)")
+
+    @model_validator(mode="after")
+    def _one_graph(self) -> "Switch":
+        if (self.graph is None) == (self.edges is None):
+            raise ValueError("give exactly one of graph or edges")
+        return self
+
+
+class Communication(Strict):
+    information: Literal["leader", "neighbours"] = Field(
+        "leader",
+        description="what each follower's error is formed from: 'leader' the leader's state "
+        "(the paper's equations), 'neighbours' its in-neighbours' states over the graph "
+        "(the normalised consensus error, docs/design.md); [link] then acts on every edge",
+    )
+    velocity: Literal["own", "estimate"] = Field(
+        "own",
+        description="the velocity a neighbour's message carries, the law's feed-forward: "
+        "'own' the sender's (v, ψ, θ), 'estimate' its estimate of the leader's (a "
+        "distributed observer); measured side by side in docs/formations.md",
+    )
+    graph: GraphKind = Field(
+        "star",
+        description="star: the leader to every follower; chain: leader → 1 → 2 → …; "
+        "tree: binary, UAV k hears UAV k // 2 (UAV 1 the leader)",
+    )
+    edges: list[Edge] | None = Field(
+        None, description="the graph as [from, to] pairs (0: the leader; replaces graph)"
+    )
+    switch: list[Switch] = Field(
+        default_factory=list, description="later graphs, each from its at_s on (switching)"
+    )
+
+    @model_validator(mode="after")
+    def _graph_or_edges(self) -> "Communication":
+        if self.edges is not None and "graph" in self.model_fields_set:
+            raise ValueError("give graph or edges, not both")
+        times = [sw.at_s for sw in self.switch]
+        if times != sorted(set(times)):
+            raise ValueError("switch times at_s must increase")
+        return self
+
+    def schedule(self) -> list[tuple[float, str, GraphKind | None, list[list[int]] | None]]:
+        """(from time s, field path, graph kind or None, edges or None) of every graph."""
+        out: list[tuple[float, str, GraphKind | None, list[list[int]] | None]] = [
+            (
+                0.0,
+                "communication.edges" if self.edges is not None else "communication.graph",
+                None if self.edges is not None else self.graph,
+                self.edges,
+            )
+        ]
+        for j, sw in enumerate(self.switch):
+            path = f"communication.switch.{j}." + ("edges" if sw.edges is not None else "graph")
+            out.append((sw.at_s, path, sw.graph, sw.edges))
+        return out
+
+
+def check_edges(edges: list[list[int]], n: int) -> str | None:
+    """Why `edges` is not a graph whose every follower 1 … n the leader (0) reaches, or
+    None: endpoints in range, none into the leader, no self-loop or repeat, and a directed
+    path from the leader to each follower (a spanning tree rooted at it)."""
+    seen: set[tuple[int, int]] = set()
+    out: dict[int, list[int]] = {}
+    for a, b in edges:
+        if a > n or b > n:
+            return f"edge [{a}, {b}] names UAV {max(a, b)}; the followers are 1–{n} (0: the leader)"
+        if b == 0:
+            return f"edge [{a}, {b}] goes into the leader, which uses no one's state"
+        if a == b:
+            return f"edge [{a}, {b}] is a self-loop"
+        if (a, b) in seen:
+            return f"edge [{a}, {b}] is listed twice"
+        seen.add((a, b))
+        out.setdefault(a, []).append(b)
+    reached = {0}
+    todo = [0]
+    while todo:
+        for b in out.get(todo.pop(), []):
+            if b not in reached:
+                reached.add(b)
+                todo.append(b)
+    cut = [u for u in range(1, n + 1) if u not in reached]
+    if cut:
+        more = f" (and {len(cut) - 1} more: {cut[1:6]})" if len(cut) > 1 else ""
+        return f"UAV {cut[0]} is cut off: no directed path from the leader (0) reaches it{more}"
+    return None
+
+
 class Safety(Strict):
     min_separation_m: float = Field(
         1.0,
@@ -382,6 +481,7 @@ class Scenario(Strict):
     origin: Origin = Field(default_factory=Origin)
     safety: Safety = Field(default_factory=Safety)
     formation: Formation = Field(default_factory=Formation)
+    communication: Communication = Field(default_factory=Communication)
     followers: Followers
 
     @model_validator(mode="after")
@@ -393,6 +493,15 @@ class Scenario(Strict):
                     f"faults.loss uav {loss.uav} does not exist: UAVs are numbered 1–{n} "
                     f"(as in figures and tables) for {n} followers"
                 )
+        for at, path, _, edges in self.communication.schedule():
+            if at >= self.sim.duration:
+                raise ValueError(
+                    f"{path.rsplit('.', 1)[0]}.at_s: {at:g} s is not before the run ends "
+                    f"({self.sim.duration:g} s)"
+                )
+            why = check_edges(edges, n) if edges is not None else None
+            if why is not None:
+                raise ValueError(f"{path}: {why}")
         nodes = self.controller.rbf.nodes
         items = self.followers.uavs or []
         for idx, f in enumerate(items):
