@@ -473,7 +473,8 @@ def test_a_case_axis_applies_each_case_edits_and_checks_them(tmp_path: Path) -> 
     spec.write_text(
         'name = "c"\nscenario = "paper"\ncontrollers = ["ppc-rl"]\nruns = 2\n'
         '[[vary]]\nfield = "case.graph"\n[vary.cases]\nfine = {}\n'
-        'cut = { "communication.edges" = [[0, 1], [2, 3]] }\n'
+        'cut = { "communication.edges" = [[0, 1], [2, 3]], '
+        '"communication.information" = "neighbours" }\n'
     )
     with pytest.raises(ScenarioError, match="UAV 2 is cut off") as err:
         load_plan(spec)

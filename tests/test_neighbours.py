@@ -70,7 +70,7 @@ def test_an_edge_delay_delivers_older_states() -> None:
 
 
 def test_a_star_graph_is_leader_information() -> None:
-    star = _run(unset=("communication.edges",), **{"communication.graph": "star"})
+    star = _run(unset=("communication.edges",))
     lead = ppcrl.simulate(ppcrl.load_scenario("paper", {"sim.duration": 20.0}))
     for a, b in zip(star.metrics["per_uav"], lead.metrics["per_uav"], strict=True):
         assert a["rmse"] == pytest.approx(b["rmse"], rel=1e-9)
@@ -89,7 +89,7 @@ def test_a_star_graph_is_leader_information() -> None:
 )
 def test_a_bad_graph_is_rejected_naming_the_follower(edges: list, text: str) -> None:
     with pytest.raises(ScenarioError, match=text) as err:
-        ppcrl.load_scenario("paper", {"communication.edges": edges})
+        ppcrl.load_scenario("paper", {**NB, "communication.edges": edges})
     assert err.value.field == "communication.edges"
 
 
@@ -97,6 +97,7 @@ def test_a_cut_off_follower_on_the_command_line_is_one_line(tmp_path) -> None:
     out = CliRunner().invoke(
         app,
         ["run", "paper", "--out", str(tmp_path / "r"), "--set",
+         "communication.information=neighbours", "--set",
          "communication.switch=[{at_s=5.0, edges=[[0,1],[1,2],[2,3]]}]"],
     )  # fmt: skip
     assert out.exit_code == 2

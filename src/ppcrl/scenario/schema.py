@@ -384,7 +384,8 @@ class Communication(Strict):
 
     @model_validator(mode="after")
     def _graph_or_edges(self) -> "Communication":
-        if self.edges is not None and "graph" in self.model_fields_set:
+        # graph's default may stand beside edges (a written-out scenario holds both)
+        if self.edges is not None and self.graph != "star":
             raise ValueError("give graph or edges, not both")
         times = [sw.at_s for sw in self.switch]
         if times != sorted(set(times)):
@@ -499,7 +500,9 @@ class Scenario(Strict):
                     f"{path.rsplit('.', 1)[0]}.at_s: {at:g} s is not before the run ends "
                     f"({self.sim.duration:g} s)"
                 )
-            why = check_edges(edges, n) if edges is not None else None
+            # the graph is checked where it is used: with neighbour information
+            used = self.communication.information == "neighbours"
+            why = check_edges(edges, n) if edges is not None and used else None
             if why is not None:
                 raise ValueError(f"{path}: {why}")
         nodes = self.controller.rbf.nodes
