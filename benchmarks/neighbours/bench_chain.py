@@ -15,14 +15,13 @@ Prints the CPU model: the figures depend on the machine.
 """
 
 import argparse
-import platform
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
 import ppcrl
+from ppcrl.bench.harness import cpu_model
 
 CASES = {
     "leader information": {},
@@ -39,16 +38,6 @@ CASES = {
         "communication.graph": "tree",
     },
 }
-
-
-def cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def main() -> None:
@@ -76,7 +65,7 @@ def main() -> None:
         "sim.separation_every": a.separation_every,
     }
     print(
-        f"{cpu()}; {a.count} followers, {a.duration:g} s, separation every "
+        f"{cpu_model()}; {a.count} followers, {a.duration:g} s, separation every "
         f"{a.separation_every} steps, median of {a.repeats}"
     )
     ks = [k for k in (1, 10, 100, 1000, 10000) if k <= a.count]

@@ -24,18 +24,8 @@ EXIT_STRICT = 4
 EXIT_INCOMPLETE = 5
 
 
-def _usage_errors() -> tuple[type[Exception], ...]:
-    """The exceptions typer raises for a bad command line: its own copy of click's in new
-    typer (which no longer needs click), click's in older typer (which depends on it)."""
-    own = getattr(typer, "TyperException", None)
-    if own is not None:
-        return (own,)
-    import click  # pragma: no cover - typer before it vendored click
-
-    return (click.ClickException,)  # pragma: no cover
-
-
-USAGE_ERRORS = _usage_errors()
+#: what typer raises for a bad command line (typer ≥ 0.28 has its own, without click)
+USAGE_ERRORS: tuple[type[Exception], ...] = (typer.TyperException,)
 ABORTS: tuple[type[BaseException], ...] = (typer.Abort,)
 
 

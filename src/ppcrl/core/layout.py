@@ -121,7 +121,6 @@ R_KEY = _ri("key")
 R_NSEG = _ri("segments")
 R_FIRST = _ri("first")  # first agent column of the run
 R_COUNT = _ri("count")  # number of followers in the run
-R_NBR = _ri("neighbours")  # 1: the run's followers use neighbour information
 NRI = _ri.size
 
 # ---- edges of the communication graph: float EDGE (NEDGE, E), int EDGEI (NEDGEI, E);
@@ -132,7 +131,7 @@ E_OFF = _e("off")
 NEDGE = _e.size
 _ei = Rows()
 E_SRC = _ei("source")  # the sending agent's column, or −1: the leader
-E_DST = _ei("receiver")  # the receiving agent's column
+E_DST = _ei("receiver")  # the receiving agent's column (not read by the kernel: for checks)
 NEDGEI = _ei.size
 
 # ---- leader segments SEG (S, 4, R): start time (s), speed (m/s), course rate (rad/s), pitch (rad)

@@ -287,8 +287,8 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
                         buf[pa + (LEAD + c) * T] = rbuf[q + (R_LS + c) * T]
                     for c in range(5):
                         buf[pa + (LVX + c) * T] = rbuf[q + (R_LV + c) * T]
-            if FAULTS and RIP[L.R_NBR, g0 + rr] == 1 and live[rr]:
-                first = lfirst[rr]
+            first = lfirst[rr]
+            if FAULTS and lcount[rr] > 0 and IP[L.NBR, agents[first]] == 1:
                 _neighbours(
                     buf,
                     pos,

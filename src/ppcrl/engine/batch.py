@@ -185,7 +185,6 @@ def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, Segments]:
     segs = list(r.segments)
     rip = np.zeros(L.NRI, dtype=np.int64)
     rip[L.R_KEY], rip[L.R_NSEG], rip[L.R_COUNT] = r.run_key, len(segs), r.count
-    rip[L.R_NBR] = int(r.neighbours)
     return rp, rip, segs
 
 

@@ -38,18 +38,15 @@ def _pairs(kind: GraphKind | None, edges: list[list[int]] | None, m: int) -> np.
 def compile_graph(comm: Communication, m: int) -> tuple[np.ndarray, np.ndarray]:
     """The run's edges (E, 2) int64 (source, receiver) and windows (E, 2) float64
     (on, off in s; off = ∞ for the last graph), sorted by receiver then source."""
-    plan = comm.schedule()
-    starts = [at for at, _, _, _ in plan] + [np.inf]
     open_: dict[tuple[int, int], float] = {}  # edge → when its window opened
     rows: list[tuple[int, int, float, float]] = []
-    for g, (at, _, kind, edges) in enumerate(plan):
+    for at, _, kind, edges in comm.schedule():
         now = {(int(a), int(b)) for a, b in _pairs(kind, edges, m)}
         for e in [e for e in open_ if e not in now]:
             rows.append((*e, open_.pop(e), at))
         for e in now:
             open_.setdefault(e, at)
-        if g == len(plan) - 1:
-            rows.extend((*e, on, starts[-1]) for e, on in open_.items())
+    rows.extend((*e, on, np.inf) for e, on in open_.items())
     rows.sort(key=lambda e: (e[1], e[0], e[2]))
     pairs = np.array([(a, b) for a, b, _, _ in rows], dtype=np.int64).reshape(-1, 2)
     windows = np.array([(on, off) for _, _, on, off in rows], dtype=float).reshape(-1, 2)
