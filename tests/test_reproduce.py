@@ -174,3 +174,19 @@ def test_paper_values_appear_as_printed(quick_out: tuple[Path, float]) -> None:
     for value in ("0.002762", "0.052556", "0.028103", "| 11.7 |", "| 17.0 |", "| 8.8 |"):
         assert value in md
     assert "| 13.0 |" in md
+
+
+def test_the_report_flies_fig1_graph_beside_leader_information(
+    quick_out: tuple[Path, float],
+) -> None:
+    res = json.loads((quick_out[0] / "results.json").read_text())
+    topo = res["topology"]
+    assert topo["edges"] == [[0, 1], [1, 2], [1, 3], [2, 3], [3, 4]]  # scenarios/paper.toml
+    assert set(topo["runs"]) == {"ppc-rl", "no-rl", "no-ppc", "ppc-rl-estimate"}
+    own, lead = topo["runs"]["ppc-rl"], res["nominal"]["runs"]["ppc-rl"]
+    assert own["rmse"] != lead["rmse"]  # the graph changes the run
+    # the ratio the controller saw is the consensus error's, not the true one's
+    assert own["max_funnel_ratio_measured"] != own["max_funnel_ratio"]
+    md = (quick_out[0] / "report.md").read_text()
+    assert "## Fig. 1's communication graph" in md
+    assert md.count("neighbours, own velocity") == 3

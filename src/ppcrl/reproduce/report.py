@@ -502,6 +502,84 @@ FIGURES = [
 ]
 
 
+def _topology(results: dict[str, Any]) -> list[Block]:
+    """The report's section: each controller with Fig. 1's graph beside leader-to-all."""
+    topo = results["topology"]
+    lead = results["nominal"]["runs"]
+    edges = ", ".join(f"{a}→{b}" for a, b in topo["edges"])
+    header = [
+        "controller",
+        "information",
+        "RMSE (m)",
+        "worst |ω|/ζ (true)",
+        "worst ratio the controller saw",
+        "violating samples",
+        "energy (m²/s)",
+        "convergence (s)",
+    ]
+    rows = []
+    for name, r in topo["runs"].items():
+        base = name.removesuffix("-estimate")
+        label = results["configs"][base]["label"]
+        if base == name:
+            lr = lead[base]
+            rows.append(
+                [
+                    label,
+                    "leader (the paper's)",
+                    g(lr["rmse"]),
+                    g(lr["max_funnel_ratio"], 3),
+                    "= true",
+                    g(lr["funnel_violations"]),
+                    g(lr["control_energy"]),
+                    g(lr["convergence_time_s"], 3),
+                ]
+            )
+        rows.append(
+            [
+                label,
+                f"neighbours, {topo['velocity'][name]} velocity",
+                g(r["rmse"]),
+                g(r["max_funnel_ratio"], 3),
+                g(r["max_funnel_ratio_measured"], 3),
+                g(r["funnel_violations"]),
+                g(r["control_energy"]),
+                g(r["convergence_time_s"], 3),
+            ]
+        )
+    own, est, ld = topo["runs"]["ppc-rl"], topo["runs"]["ppc-rl-estimate"], lead["ppc-rl"]
+
+    def held(x: float | None) -> str:
+        return "holds" if x is not None and x < 1 else "leaves"
+
+    text = (
+        f"With the graph (edges {edges}; 0 the leader) and neighbours' own velocities, "
+        f"PPC-RL {held(own['max_funnel_ratio'])} the funnel on the true error (worst "
+        f"{g(own['max_funnel_ratio'], 3)}, against {g(ld['max_funnel_ratio'], 3)} with "
+        f"leader information) and {held(own['max_funnel_ratio_measured'])} it on the "
+        f"consensus error its controller sees ({g(own['max_funnel_ratio_measured'], 3)}); "
+        f"RMSE {g(own['rmse'])} m against {g(ld['rmse'])} m, energy "
+        f"{g(own['control_energy'])} against {g(ld['control_energy'])} m²/s. With the "
+        f"neighbours' estimates of the leader's velocity it "
+        f"{held(est['max_funnel_ratio'])} the funnel on the true error (worst "
+        f"{g(est['max_funnel_ratio'], 3)}) and {held(est['max_funnel_ratio_measured'])} it "
+        f"on the consensus error ({g(est['max_funnel_ratio_measured'], 3)})."
+    )
+    return [
+        Block("h2", "Fig. 1's communication graph: neighbours against leader-to-all"),
+        Block(
+            "p",
+            "The paper's equations give every follower the leader's state; Fig. 1 draws a "
+            "graph whose arrows its text does not describe, so the graph used here is "
+            "ppcrl's reading of it (scenarios/paper.toml, docs/design.md departure 17). "
+            "Each follower's error is then the consensus error over its in-neighbours "
+            "(docs/formations.md). Nominal initial errors, same horizon.",
+        ),
+        Block("table", header=header, rows=rows),
+        Block("p", text),
+    ]
+
+
 def _figures() -> list[Block]:
     out = [Block("h2", "Figures")]
     for name, cap in FIGURES:
@@ -593,6 +671,7 @@ def build(results: dict[str, Any]) -> list[Block]:
         *_table3(results),
         *_seeds(results),
         *_table2(results),
+        *_topology(results),
         *_figures(),
         *_rules(results),
         *_departures(results),

@@ -9,7 +9,9 @@ Every run is the built-in `paper` scenario with a few overrides:
   once clean (the paper's conditions) and once disturbed (bounded sinusoidal l(t) and Δη);
 - tuning: No-PPC (and, for reference, PPC-RL) over a grid of c on separate tuning seeds,
   scored by J = Σ_UAVs ∫ (ωᵀω + UᵀU) dt, the same cost for every controller;
-- gains: PPC-RL with the four (k_c, k_a) cases of Table 2, nominal and over the seeds.
+- gains: PPC-RL with the four (k_c, k_a) cases of Table 2, nominal and over the seeds;
+- topology: the nominal runs over Fig. 1's graph with neighbour information
+  (`ppcrl.reproduce.topology`).
 """
 
 from collections.abc import Callable
@@ -21,6 +23,8 @@ import numpy as np
 from ppcrl.engine.setup import Resolved, resolve
 from ppcrl.engine.simulate import simulate_runs
 from ppcrl.reproduce import measures as ms
+from ppcrl.reproduce.topology import CASES as TOPOLOGY_CASES
+from ppcrl.reproduce.topology import run_topology
 from ppcrl.result import Result
 from ppcrl.scenario import Scenario, load_scenario
 
@@ -563,6 +567,8 @@ def run_study(plan: StudyPlan, progress: Progress | None = None) -> StudyData:
     clean, clean_per, curves = _seed_block(plan, c_tuned, {}, True, say)
     dist, dist_per, _ = _seed_block(plan, c_tuned, plan.disturbed, False, say)
     gains, gain_runs = _gains(plan, say)
+    topo = run_topology(plan.duration)
+    say(f"topology: {len(TOPOLOGY_CASES)} runs over Fig. 1's graph")
     for name, case in zip([c["case"] for c in gains["cases"]], ms.PAPER_TABLE2, strict=True):
         scen[f"gain-{name}"] = load_scenario(
             "paper",
@@ -574,6 +580,7 @@ def run_study(plan: StudyPlan, progress: Progress | None = None) -> StudyData:
         + len(CONFIGS)
         + 2 * len(CONFIGS) * len(plan.seeds)
         + len(ms.PAPER_TABLE2) * (1 + len(plan.seeds))
+        + len(TOPOLOGY_CASES)
     )
     results: dict[str, Any] = {
         "plan": {
@@ -596,6 +603,7 @@ def run_study(plan: StudyPlan, progress: Progress | None = None) -> StudyData:
         },
         "seeds": {"clean": clean, "disturbed": dist},
         "table2": gains,
+        "topology": topo,
         "definitions": {
             "err_reversals": f"slope reversals of each ω_k by ≥ {ERROR_BAND_M} m, mean over "
             "UAVs and axes",
