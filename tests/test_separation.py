@@ -37,3 +37,25 @@ def test_separation_is_exact(count: int, spacing: float, every: int) -> None:
     res = ppcrl.simulate(sc, log_every=1)
     assert res.metrics["lost_uavs"] == [3]
     assert res.metrics["min_separation_m"] == _brute(res, every)
+
+
+def test_separation_is_exact_on_a_scattering_formation() -> None:
+    # a line behind a north-bound leader has its lanes in reverse x order, and a neighbour
+    # chain scatters (docs/formations.md): the near-pair builds take the heap sort
+    sc = ppcrl.load_scenario(
+        "vee-manoeuvre",
+        {
+            "followers.pattern.kind": "line",
+            "followers.pattern.count": 150,
+            "followers.pattern.spacing": 10.0,
+            "followers.initial_error_fraction": 0.5,
+            "communication.information": "neighbours",
+            "communication.graph": "chain",
+            "leader.segments": [],
+            "disturbance.kind": "none",
+            "sim.duration": 20.0,
+        },
+    )
+    res = ppcrl.simulate(sc, log_every=1)
+    assert max(u["rmse"] for u in res.metrics["per_uav"]) > 1.0  # it did scatter
+    assert res.metrics["min_separation_m"] == _brute(res)

@@ -367,6 +367,8 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
 #: its build; NEAR_PAIRS pairs per agent at most (more: that step is checked in full)
 NEAR_SKIN = 0.5
 NEAR_PAIRS = 16
+#: moves per lane the insertion sort of a near-pair build may make before heap sort takes over
+SORT_MOVES = 8
 
 
 def _near_min2(buf, pos, first, last, rbuf, q, near, rr):
@@ -379,7 +381,7 @@ def _near_min2(buf, pos, first, last, rbuf, q, near, rr):
     if no agent has moved more than D relative to the leader since, a pair not on the list
     is still at least R − 2D apart: while the list's least distance is below that bound it
     is the run's least distance, else the list is built again. Building sorts the lanes by
-    x (insertion sort: the order barely changes between builds) and sweeps them, pruning
+    x (insertion sort, or heap sort when the lanes are far from x order) and sweeps them, pruning
     on the x gap alone (a squared sum never falls below one of its terms), so the minimum
     is exact, bit for bit what all pairs give.
     """
@@ -407,17 +409,56 @@ def _near_min2(buf, pos, first, last, rbuf, q, near, rr):
         bound = rlist[rr] - 2.0 * math.sqrt(d2max)
         if bound > 0.0 and best2 < bound * bound * (1.0 - 1e-9):
             return best2
-    # build: lanes sorted by x, then the exact least distance by a sweep
+    # build: lanes sorted by x, then the exact least distance by a sweep. Insertion sort
+    # while it moves at most SORT_MOVES per lane (lanes nearly in order), else heap sort
+    # (a scattering formation, or lanes in reverse x order): O(n log n) either way
     for a in range(first, last):
         perm[a] = a
+    budget = SORT_MOVES * (last - first)
     for a in range(first + 1, last):
         la = perm[a]
         xa = buf[pos[la] + X * T]
         b = a - 1
-        while b >= first and buf[pos[perm[b]] + X * T] > xa:
+        while b >= first and buf[pos[perm[b]] + X * T] > xa and budget > 0:
             perm[b + 1] = perm[b]
             b -= 1
+            budget -= 1
         perm[b + 1] = la
+        if budget == 0:
+            break
+    if budget == 0:  # heap sort of perm[first:last] by x (the order is all that matters)
+        n = last - first
+        k = n // 2
+        size = n
+        while True:
+            if k > 0:
+                k -= 1
+                root = k
+            else:
+                size -= 1
+                if size <= 0:
+                    break
+                tmp = perm[first]
+                perm[first] = perm[first + size]
+                perm[first + size] = tmp
+                root = 0
+            while True:
+                child = 2 * root + 1
+                if child >= size:
+                    break
+                xc = buf[pos[perm[first + child]] + X * T]
+                if child + 1 < size:
+                    xd = buf[pos[perm[first + child + 1]] + X * T]
+                    if xd > xc:
+                        child += 1
+                        xc = xd
+                if buf[pos[perm[first + root]] + X * T] < xc:
+                    tmp = perm[first + root]
+                    perm[first + root] = perm[first + child]
+                    perm[first + child] = tmp
+                    root = child
+                else:
+                    break
     best2 = math.inf
     for a in range(first, last):
         pa = pos[perm[a]]
