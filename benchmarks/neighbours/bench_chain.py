@@ -86,7 +86,10 @@ def main() -> None:
         true = np.array([u["max_funnel_ratio"] for u in pu])
         rmse = np.array([u["rmse"] for u in pu])
         print(f"\n{name}: {ns:.0f} ns per follower-step ({ns / ref:.2f}× leader information)")
-        print(f"  diverged: {r.metrics['diverged']}")
+        print(
+            f"  diverged: {r.metrics['diverged']}; closest approach "
+            f"{r.metrics['min_separation_m']:.3g} m"
+        )
         print("  UAV k            " + "".join(f"{k:>10d}" for k in ks))
         for label, v in (
             ("max |ω|/ζ seen", seen),

@@ -218,8 +218,9 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
                 ahead[first + a] = cnt - 1 - a
     sepm = sepm_all[: ntile * T]
     sepm[:] = math.inf
-    _, _, _, _, _, _, near_valid = near
+    _, _, _, near_r, _, _, near_valid = near
     near_valid[:nr] = False  # the lanes changed: every near-pair list is built anew
+    near_r[:nr] = -1.0  # and from the lane order (no earlier build's order to start from)
     if FAULTS:  # which draws each tile's agents need (1: drift, 2: noise; 0: none)
         for tl in range(ntile):
             need = 0
@@ -409,11 +410,13 @@ def _near_min2(buf, pos, first, last, rbuf, q, near, rr):
         bound = rlist[rr] - 2.0 * math.sqrt(d2max)
         if bound > 0.0 and best2 < bound * bound * (1.0 - 1e-9):
             return best2
-    # build: lanes sorted by x, then the exact least distance by a sweep. Insertion sort
-    # while it moves at most SORT_MOVES per lane (lanes nearly in order), else heap sort
-    # (a scattering formation, or lanes in reverse x order): O(n log n) either way
-    for a in range(first, last):
-        perm[a] = a
+    # build: lanes sorted by x, then the exact least distance by a sweep. The sort starts
+    # from the last build's order (nearly right between builds; the lane order after a
+    # gather, rlist < 0) and is an insertion sort while it moves at most SORT_MOVES places
+    # per lane, else a heap sort (lanes far from x order): O(n log n) at worst
+    if rlist[rr] < 0.0:
+        for a in range(first, last):
+            perm[a] = a
     budget = SORT_MOVES * (last - first)
     for a in range(first + 1, last):
         la = perm[a]
