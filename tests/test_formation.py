@@ -144,3 +144,102 @@ def test_an_infeasible_mission_is_rejected_naming_the_waypoint(
     with pytest.raises(ScenarioError) as info:
         ppcrl.load_scenario("vee-manoeuvre", {**MISSION, **change})
     assert info.value.field == field and rule in info.value.rule
+
+
+# ---- slots that pitch with the leader (`formation.pitch`) ------------------------------
+
+CLIMB = {
+    "leader.segments": [
+        {"start": 10.0, "speed": 20.0, "pitch_deg": 10.0},
+        {"start": 30.0, "speed": 20.0, "course_rate_deg_s": 6.0, "pitch_deg": 10.0},
+        {"start": 45.0, "speed": 20.0},
+    ],
+    "sim.duration": 60.0,
+    "followers.pattern.count": 7,
+    "formation.frame": "leader",
+    "leader.course_accel_deg_s2": 2.0,
+}
+
+
+def _in_pitched_frame(r: ppcrl.Result, t: float) -> np.ndarray:
+    """(M, 3) forward, right, up of each follower from the leader at t, in the leader's
+    frame pitched by its θ (m)."""
+    k = round(t / r.dt)
+    psi, th = r.leader("psi")[k], r.leader("theta")[k]
+    d = np.stack([r.series(c)[k] - r.leader(c)[k] for c in "xyz"], axis=-1)
+    fwd = np.array([np.cos(th) * np.cos(psi), np.cos(th) * np.sin(psi), np.sin(th)])
+    right = np.array([-np.sin(psi), np.cos(psi), 0.0])
+    up = np.array([-np.sin(th) * np.cos(psi), -np.sin(th) * np.sin(psi), np.cos(th)])
+    return d @ np.column_stack([fwd, right, up])
+
+
+@pytest.fixture(scope="module")
+def climbs() -> dict[str, ppcrl.Result]:
+    cases = {
+        "pitched": {**CLIMB, "formation.pitch": True, "leader.pitch_slew_deg_s": 2.0},
+        "level": {**CLIMB, "leader.pitch_slew_deg_s": 2.0},
+        "pitched-stepped": {**CLIMB, "formation.pitch": True},
+    }
+    return {k: ppcrl.simulate(ppcrl.load_scenario("vee-manoeuvre", v)) for k, v in cases.items()}
+
+
+def test_slots_pitch_with_the_leader_through_a_climbing_turn(
+    climbs: dict[str, ppcrl.Result],
+) -> None:
+    r = climbs["pitched"]
+    assert r.metrics["funnel_violations"] == 0 and r.metrics["max_funnel_ratio"] < 1
+    slots = r.resolved.offsets
+    for t in (28.0, 43.0):  # a steady climb at 10°, then a climbing turn
+        assert np.degrees(r.leader("theta")[round(t / r.dt)]) == pytest.approx(10.0, abs=0.01)
+        assert np.abs(_in_pitched_frame(r, t) - slots).max() < 0.05
+    # the last pair sits 60 m behind: 60 sin 10° = 10.4 m below the leader in the climb
+    k = round(28.0 / r.dt)
+    assert r.series("z")[k][-1] - r.leader("z")[k] == pytest.approx(
+        -60 * np.sin(np.radians(10)), abs=0.05
+    )
+    assert np.abs(_in_pitched_frame(r, 58.0) - slots).max() < 0.05  # level again
+
+
+def test_level_slots_stay_level_in_a_climb(climbs: dict[str, ppcrl.Result]) -> None:
+    r = climbs["level"]
+    k = round(28.0 / r.dt)
+    assert np.abs(r.series("z")[k] - r.leader("z")[k]).max() < 0.05
+    assert r.metrics["funnel_violations"] == 0
+
+
+def test_a_stepped_pitch_leaves_the_funnel_the_slew_is_what_holds_it(
+    climbs: dict[str, ppcrl.Result],
+) -> None:
+    assert climbs["pitched-stepped"].metrics["funnel_violations"] > 0
+
+
+def test_pitching_slots_need_the_leader_frame() -> None:
+    from ppcrl.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as info:
+        ppcrl.load_scenario("vee-manoeuvre", {"formation.pitch": True})
+    assert info.value.field.startswith("formation") and "frame = 'leader'" in info.value.rule
+
+
+def test_neighbours_fly_pitching_slots(climbs: dict[str, ppcrl.Result]) -> None:
+    pitched = {**CLIMB, "formation.pitch": True, "leader.pitch_slew_deg_s": 2.0}
+    nb = {"communication.information": "neighbours", "communication.velocity": "estimate"}
+    star = ppcrl.simulate(ppcrl.load_scenario("vee-manoeuvre", {**pitched, **nb}))
+    ref = climbs["pitched"]
+    for a, b in zip(star.metrics["per_uav"], ref.metrics["per_uav"], strict=True):
+        assert a["rmse"] == pytest.approx(b["rmse"], rel=1e-9)  # a star is leader information
+    # a tree: each follower's mean slot pitches with its neighbours' mean velocity
+    tree = {**pitched, **nb, "communication.graph": "tree", "followers.initial_error_fraction": 0.4}
+    r = ppcrl.simulate(ppcrl.load_scenario("vee-manoeuvre", tree))
+    assert r.metrics["funnel_violations"] == 0 and r.metrics["max_funnel_ratio"] < 1
+    assert np.abs(_in_pitched_frame(r, 28.0) - r.resolved.offsets).max() < 0.1
+
+
+def test_own_velocities_in_the_leader_frame_are_refused() -> None:
+    from ppcrl.errors import ScenarioError
+
+    over = {"formation.frame": "leader", "communication.information": "neighbours"}
+    with pytest.raises(ScenarioError, match="use 'estimate' in the leader frame") as info:
+        ppcrl.load_scenario("vee-manoeuvre", over)
+    assert info.value.field == "communication.velocity"
+    ppcrl.load_scenario("vee-manoeuvre", {**over, "communication.velocity": "estimate"})

@@ -79,6 +79,7 @@ DIST_A = _p("dist_amplitude", 9)
 DIST_F = _p("dist_frequency", 9)
 DIST_PH = _p("dist_phase", 9)
 #: 1.0: OFF is a slot in the leader's frame (forward, right, up), turning with its course;
+#: 2.0: the same, also pitching with the leader (`formation.pitch`);
 #: 0.0: OFF is fixed in north, east, up (the paper's constant offsets)
 FRAME = _p("frame")
 NP = _p.size

@@ -68,6 +68,7 @@ from ppcrl.core.record import (
     KEY,
     KVE,
     LEAD,
+    LPRATE,
     LRATE,
     LVX,
     LVY,
@@ -381,7 +382,7 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
         uz,
         buf[p + SV * s],  # the slot's velocity: the leader's, plus its turning
         buf[p + (SV + 1) * s],
-        buf[p + LVZ * s],
+        buf[p + (SV + 2) * s],
         buf[p + CH * s],
         buf[p + SH * s],
         buf[p + (LEAD + 3) * s],
@@ -401,33 +402,49 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
 
 @jit_internal
 def slot(buf, p, s):
-    """The slot flown now (rows SLOT) and the velocity it moves at (rows SV, x and y).
+    """The slot flown now (rows SLOT) and the velocity it moves at (rows SV).
 
     In the world frame (FRAME 0) the slot is the offset OFF and moves with the leader
     (SV = the leader's velocity): the paper's constant offsets, bit for bit. In the
     leader's frame (FRAME 1) OFF = (forward, right, up) turns with the packet's course ψ_r,
     δ = (f cos ψ_r − r sin ψ_r, f sin ψ_r + r cos ψ_r, u), and moves at
     V_r + ψ̇_r (−δ_y, δ_x, 0): the feed-forward that leaves no steady error in a steady
-    turn (ψ̇_r from the leader's path, rows LRATE). Selects, not branches: the lane loop
-    stays one vector loop.
+    turn (ψ̇_r from the leader's path, rows LRATE). With pitch (FRAME 2) forward is the
+    packet's velocity direction (cθ cψ, cθ sψ, sθ), up (−sθ cψ, −sθ sψ, cθ), and the slot
+    also moves at θ̇_r (−δ_z cψ, −δ_z sψ, δ_x cψ + δ_y sψ) (θ̇_r: rows LPRATE). Selects,
+    not branches: the lane loop stays one vector loop, and FRAME 0 and 1 keep their bits.
     """
-    leader = buf[p + FRAME * s] != 0.0
+    frame = buf[p + FRAME * s]
+    leader = frame != 0.0
+    pitched = frame == 2.0
     f = buf[p + OFF * s]
     r = buf[p + (OFF + 1) * s]
+    u = buf[p + (OFF + 2) * s]
     ch = buf[p + CH * s]
     sh = buf[p + SH * s]
-    tx = f * ch - r * sh
-    ty = f * sh + r * ch
+    lvx = buf[p + LVX * s]
+    lvy = buf[p + LVY * s]
+    lvz = buf[p + LVZ * s]
+    hv = math.sqrt(lvx * lvx + lvy * lvy)
+    sp = math.sqrt(hv * hv + lvz * lvz)
+    cth = hv / sp if sp > 0.0 else 1.0
+    sth = lvz / sp if sp > 0.0 else 0.0
+    fh = f * cth - u * sth if pitched else f
+    tz = f * sth + u * cth if pitched else u
+    tx = fh * ch - r * sh
+    ty = fh * sh + r * ch
     sx = tx if leader else f
     sy = ty if leader else r
     rate = buf[p + LRATE * s]
-    lvx = buf[p + LVX * s]
-    lvy = buf[p + LVY * s]
+    prate = buf[p + LPRATE * s] if pitched else 0.0
     buf[p + SLOT * s] = sx
     buf[p + (SLOT + 1) * s] = sy
-    buf[p + (SLOT + 2) * s] = buf[p + (OFF + 2) * s]
-    buf[p + SV * s] = lvx - rate * ty if leader else lvx
-    buf[p + (SV + 1) * s] = lvy + rate * tx if leader else lvy
+    buf[p + (SLOT + 2) * s] = tz
+    vx = lvx - rate * ty
+    vy = lvy + rate * tx
+    buf[p + SV * s] = (vx - prate * tz * ch if pitched else vx) if leader else lvx
+    buf[p + (SV + 1) * s] = (vy - prate * tz * sh if pitched else vy) if leader else lvy
+    buf[p + (SV + 2) * s] = lvz + prate * (tx * ch + ty * sh) if pitched else lvz
 
 
 @jit_internal

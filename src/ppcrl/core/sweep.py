@@ -13,7 +13,7 @@ from ppcrl.core.controller import leader_velocity
 from ppcrl.core.jit import jit_internal
 from ppcrl.core.libm import sincos
 from ppcrl.core.plant import follower_rk4, leader_rk4
-from ppcrl.core.record import CH, LEAD, LRATE, LVX, LVY, LVZ, SH
+from ppcrl.core.record import CH, LEAD, LPRATE, LRATE, LVX, LVY, LVZ, SH
 from ppcrl.core.step import control, learn, log_sample
 
 #: the loops a variant copies
@@ -52,13 +52,15 @@ def segment_at(SEG, RIP, r, t):
     return seg
 
 
-def leaders_to_agents(rec, n, agents, m, IP, LS, SEG, RIP, t):
+def leaders_to_agents(rec, n, agents, m, IP, RP, LS, SEG, RIP, t):
     """Each agent's leader packet: its run's leader state, velocity and course cos/sin, and
     the course rate of the path's segment in force at t."""
     for li in range(m):
         i = agents[li]
         r = IP[L.RUN, i]
-        rec[LRATE * n + i] = SEG[segment_at(SEG, RIP, r, t), L.SEG_RATE, r]
+        seg = segment_at(SEG, RIP, r, t)
+        rec[LRATE * n + i] = SEG[seg, L.SEG_RATE, r]
+        rec[LPRATE * n + i] = RP[L.LEAD_KTH, r] * (SEG[seg, L.SEG_PITCH, r] - LS[5, r])
         for c in range(6):
             rec[(LEAD + c) * n + i] = LS[c, r]
         lvx, lvy, lvz = leader_velocity(LS[3, r], LS[4, r], LS[5, r])

@@ -33,6 +33,7 @@ from ppcrl.core.record import (
     D0,
     FIN,
     LEAD,
+    LPRATE,
     LRATE,
     LVX,
     NB,
@@ -277,9 +278,12 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
         # packet, and the true position goes to the metrics' rows
         for rr in range(nr):
             q = _lane(rr, NRR)
+            # the leader's pitch rate, eq. (3): k_θ (θ_target − θ_r)
+            prate = rbuf[q + R_KTH * T] * (rbuf[q + R_THT * T] - rbuf[q + (R_LS + 5) * T])
             for a in range(lfirst[rr], lfirst[rr] + lcount[rr]):
                 pa = pos[a]
                 buf[pa + LRATE * T] = rbuf[q + R_RATE * T]  # the path's, also with faults
+                buf[pa + LPRATE * T] = prate
                 if FAULTS:
                     for c in range(3):
                         buf[pa + (TRUE_LEAD + c) * T] = rbuf[q + (R_LS + c) * T]
@@ -536,9 +540,10 @@ def _neighbours(
     estimate q_i = mean(p_j − δ_j) (the leader's δ is 0; each p_j extrapolated over its age
     when i extrapolates), the mean velocity as (speed, course, pitch), and time t: so
     ω_i = p_i − q_i − δ_i is the normalised consensus error (1/d_i) Σ_j (p_i − p_j −
-    (δ_i − δ_j)) (docs/design.md). In the leader frame the mean slot turns with the mean
-    course (and, with "own" velocities, the slots' turning is taken out of the mean
-    velocity). With no edge delivered yet, the last packet stays (`measure` ages it).
+    (δ_i − δ_j)) (docs/design.md). In the leader frame (estimated velocities only: the
+    schema refuses "own" there) the mean slot turns with the mean velocity's course, and
+    pitches with it when the slots pitch. With no edge delivered yet, the last packet
+    stays (`measure` ages it).
     """
     Dh = AH.shape[0]
     Dl = LH.shape[0]
@@ -592,20 +597,23 @@ def _neighbours(
         vz *= inv
         tx = df * inv
         ty = dr * inv
-        if P[L.FRAME, i] != 0.0:  # the mean slot turns with the mean course
+        tz = du * inv
+        if P[L.FRAME, i] != 0.0:  # the mean slot turns with the mean course (and pitch)
             hn = math.sqrt(vx * vx + vy * vy)
             ch = vx / hn if hn > 0.0 else 1.0
             sh = vy / hn if hn > 0.0 else 0.0
             f = tx
+            if P[L.FRAME, i] == 2.0:
+                sp = math.sqrt(hn * hn + vz * vz)
+                cth = hn / sp if sp > 0.0 else 1.0
+                sth = vz / sp if sp > 0.0 else 0.0
+                f = tx * cth - tz * sth
+                tz = tx * sth + tz * cth
             tx = f * ch - ty * sh
             ty = f * sh + ty * ch
-            if IP[L.NBR_OWN, i] == 1:  # own velocities include the slots' turning
-                rate = buf[pos[a] + LRATE * T]
-                vx += rate * ty
-                vy -= rate * tx
         PKT[0, i] = px * inv - tx
         PKT[1, i] = py * inv - ty
-        PKT[2, i] = pz * inv - du * inv
+        PKT[2, i] = pz * inv - tz
         PKT[3, i] = math.sqrt(vx * vx + vy * vy + vz * vz)
         PKT[4, i] = math.atan2(vy, vx)
         PKT[5, i] = math.atan2(vz, math.sqrt(vx * vx + vy * vy))

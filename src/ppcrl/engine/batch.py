@@ -108,7 +108,7 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     ctl, env, act, sen, link = sc.controller, sc.envelope, sc.actuators, sc.sensors, sc.link
     eta = np.array(sc.autopilot.eta, dtype=float)
     P[L.OFF : L.OFF + 3] = r.offsets.T
-    P[L.FRAME] = 1.0 if r.frame_leader else 0.0
+    P[L.FRAME] = (2.0 if r.frame_pitch else 1.0) if r.frame_leader else 0.0
     P[L.MU0 : L.MU0 + 3] = r.mu0.T
     P[L.MU_INF] = sc.funnel.mu_inf
     P[L.RHO] = sc.funnel.rho

@@ -11,6 +11,9 @@ most that fast: the path is then handed to the engine as a staircase of sub-segm
 one every RAMP_STEP while the rate moves (each holds the rate the ramp has reached), so
 the engine's segment lookup is unchanged. A formation in the leader's frame needs this:
 a step in the course rate is a step in a far slot's velocity (docs/design.md, 15).
+``leader.pitch_slew_deg_s`` likewise moves the target pitch at most that fast (the
+leader's pitch rate k_θ (θ_target − θ) is then continuous: slots that pitch with the
+leader need it, as turning ones need the course ramp).
 """
 
 import math
@@ -110,28 +113,36 @@ def segments(leader: Leader, duration: float) -> list[tuple[float, float, float,
             for s in leader.segments
         ]
     accel = math.radians(leader.course_accel_deg_s2)
-    if math.isinf(accel):
+    slew = math.radians(leader.pitch_slew_deg_s)
+    if math.isinf(accel) and math.isinf(slew):
         return rows
-    step = accel * RAMP_STEP
     out: list[tuple[float, float, float, float]] = []
-    rate = 0.0
-    for i, (start, speed, target, pitch) in enumerate(rows):
+    rate, pitch = 0.0, rows[0][3]
+    for i, (start, speed, target, target_pitch) in enumerate(rows):
         end = min(rows[i + 1][0] if i + 1 < len(rows) else math.inf, duration)
         j = 0
         while True:
             t = start + j * RAMP_STEP
             if j > 0 and t >= end - 1e-9:
                 break
-            rate = (
-                target if abs(target - rate) <= step else rate + math.copysign(step, target - rate)
-            )
+            rate = _towards(rate, target, accel * RAMP_STEP)
+            pitch = _towards(pitch, target_pitch, slew * RAMP_STEP)
             out.append((t, speed, rate, pitch))
-            if rate == target:
+            if rate == target and pitch == target_pitch:
                 break
             j += 1
         if len(out) > MAX_SEGMENTS:
+            field = (
+                "leader.course_accel_deg_s2" if not math.isinf(accel) else "leader.pitch_slew_deg_s"
+            )
             raise ScenarioError(
-                "leader.course_accel_deg_s2",
-                f"ramps the path into more than {MAX_SEGMENTS} sub-segments; raise it",
+                field, f"ramps the path into more than {MAX_SEGMENTS} sub-segments; raise it"
             )
     return out
+
+
+def _towards(value: float, target: float, step: float) -> float:
+    """value moved towards target by at most step (inf: to it)."""
+    if abs(target - value) <= step:
+        return target
+    return value + math.copysign(step, target - value)

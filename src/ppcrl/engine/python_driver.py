@@ -107,7 +107,7 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
             llog[k // log_every][:, live] = LS[:, live]
         if k % batch.separation_every == 0:
             _separation(view, agents, run_of, RACC)
-        sw.leaders_to_agents(rec, N, agents, m, IP, LS, SEG, RIP, t)
+        sw.leaders_to_agents(rec, N, agents, m, IP, RP, LS, SEG, RIP, t)
         sw.control_all(rec, N, agents, m, t, k, k > 0, k >= batch.steady_from, dt)
         if n_log and k % log_every == 0:
             sw.log_all(rec, N, agents, m, log, k // log_every)

@@ -42,6 +42,8 @@ class Resolved:
     keys: np.ndarray  # (M,) int64 random keys
     run_key: int
     frame_leader: bool = False
+    #: with frame_leader, the slot also pitches with the leader (`formation.pitch`)
+    frame_pitch: bool = False
     #: the leader's path as the engine flies it: (start s, speed m/s, course rate rad/s,
     #: pitch rad) rows (`ppcrl.engine.path.segments`: ramps and missions compiled)
     segments: tuple[tuple[float, float, float, float], ...] = ()
@@ -55,6 +57,18 @@ class Resolved:
     @property
     def count(self) -> int:
         return int(self.offsets.shape[0])
+
+
+def leader_frame_to_world(offsets: np.ndarray, course: float, pitch: float) -> np.ndarray:
+    """(M, 3) slots (forward, right, up; m) turned into north/east/up by the leader's
+    course and pitch (rad): forward (cθ cψ, cθ sψ, sθ), right (−sψ, cψ, 0), up
+    (−sθ cψ, −sθ sψ, cθ); the engine's `step.slot` at a pitch of 0 bit for bit."""
+    f, r, u = offsets[:, 0], offsets[:, 1], offsets[:, 2]
+    c, s = math.cos(course), math.sin(course)
+    ct, st = math.cos(pitch), math.sin(pitch)
+    fh = f * ct - u * st if pitch != 0.0 else f
+    up = f * st + u * ct if pitch != 0.0 else u
+    return np.column_stack([fh * c - r * s, fh * s + r * c, up])
 
 
 def _weights(value: float | list[float], nodes: int) -> np.ndarray:
@@ -170,15 +184,9 @@ def _resolve(sc: Scenario) -> Resolved:
         (m, 1),
     )
     # where the slots are at t = 0, north/east/up
-    c0, s0 = math.cos(course), math.sin(course)
+    frame_pitch = frame_leader and sc.formation.pitch
     slots0 = (
-        np.column_stack(
-            [
-                offsets[:, 0] * c0 - offsets[:, 1] * s0,
-                offsets[:, 0] * s0 + offsets[:, 1] * c0,
-                offsets[:, 2],
-            ]
-        )
+        leader_frame_to_world(offsets, course, math.radians(lead.pitch_deg) if frame_pitch else 0.0)
         if frame_leader
         else offsets
     )
@@ -266,6 +274,7 @@ def _resolve(sc: Scenario) -> Resolved:
         keys=keys,
         run_key=run_key,
         frame_leader=frame_leader,
+        frame_pitch=frame_pitch,
         segments=segs,
         neighbours=neighbours,
         edges=_frozen(pairs),

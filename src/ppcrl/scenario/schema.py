@@ -110,6 +110,11 @@ class Leader(Strict):
         description="the course rate ramps to each segment's at most this fast (deg/s²; "
         "inf: a step at each start, as stated)",
     )
+    pitch_slew_deg_s: Limit = Field(
+        Inf,
+        description="the target pitch moves to each segment's at most this fast (deg/s; "
+        "inf: a step at each start, as stated)",
+    )
     waypoints: list[Waypoint] = Field(
         default_factory=list,
         description="a mission instead of segments: legs to each waypoint, fly-by turns",
@@ -337,6 +342,19 @@ class Formation(Strict):
         "paper's constant offsets), 'leader' forward/right/up turning with the leader's "
         "course (see docs/design.md: a turn's onset is a step in a far slot's velocity)",
     )
+    pitch: bool = Field(
+        False,
+        description="with frame = 'leader': the slots also pitch with the leader (forward "
+        "along its velocity, up normal to it in its vertical plane; the slot's motion from "
+        "course and pitch rates is the law's feed-forward); false: forward/right stay "
+        "level and up stays vertical",
+    )
+
+    @model_validator(mode="after")
+    def _pitch_needs_the_leader_frame(self) -> "Formation":
+        if self.pitch and self.frame != "leader":
+            raise ValueError("pitch = true needs frame = 'leader' (world slots do not turn)")
+        return self
 
 
 #: a directed edge [from, to] of the communication graph: 0 the leader, 1 … M the followers
@@ -505,6 +523,14 @@ class Scenario(Strict):
             why = check_edges(edges, n) if edges is not None and used else None
             if why is not None:
                 raise ValueError(f"{path}: {why}")
+        comm = self.communication
+        own = comm.information == "neighbours" and comm.velocity == "own"
+        if own and self.formation.frame == "leader":
+            raise ValueError(
+                "communication.velocity: 'own' turns leader-frame slots by the "
+                "neighbours' own courses, which carry their corrections, and is unstable "
+                "(docs/formations.md); use 'estimate' in the leader frame"
+            )
         nodes = self.controller.rbf.nodes
         items = self.followers.uavs or []
         for idx, f in enumerate(items):
