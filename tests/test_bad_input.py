@@ -210,7 +210,7 @@ def _finite_except_limits(obj: Any, path: str = "") -> None:
             _finite_except_limits(v, path)
     elif isinstance(obj, float) and not math.isfinite(obj):
         # only the limits whose default ∞ means "none" may be infinite
-        limits = ("actuators.", "leader.course_accel", "leader.pitch_slew")
+        limits = ("actuators.", "plant.", "leader.course_accel", "leader.pitch_slew")
         assert path.startswith(limits) and obj == math.inf, path
     elif isinstance(obj, int) and not isinstance(obj, bool):
         assert abs(obj) < 2**63, path

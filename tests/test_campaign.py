@@ -216,7 +216,11 @@ def test_campaign_writes_results_summary_and_figures(reference: Path) -> None:
     df = _results(reference)
     assert len(df) == 2 * KILL_RUNS
     assert list(df["run"]) == [j for j in range(KILL_RUNS) for _ in range(2)]
-    assert set(df["status"]) == {"ok", "failed"}
+    # failed: μ0 drawn below μ∞; rejected: a funnel the check finds the aircraft cannot meet
+    assert {"ok", "failed"} <= set(df["status"]) <= {"ok", "failed", "rejected"}
+    rejected = df[df.status == "rejected"]
+    assert rejected["error"].str.contains("cannot follow its funnel").all()
+    assert rejected["rmse"].isna().all()  # never run
     assert len(_chunks(reference)) == KILL_RUNS // KILL_CHUNK
     for name in ("summary.md", "summary.json", "manifest.json"):
         assert (reference / name).stat().st_size > 200

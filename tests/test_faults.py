@@ -173,14 +173,22 @@ def test_rate_limits_slow_convergence_and_bind_the_commands(clean: dict[str, Any
     course = _m({"actuators.course_rate_deg_s": 2.0})
     assert course["convergence_time_s"] > clean["convergence_time_s"]
     assert course["rmse"] > clean["rmse"]
-    hard = _m({"actuators.course_rate_deg_s": 0.5})
-    assert hard["convergence_time_s"] is None  # too slow to converge in the horizon
+    # 0.5°/s: the law that ignores the limit never converges in the horizon and leaves the
+    # funnel; the limits-aware one (the default) holds it and converges
+    hard = _m({"actuators.course_rate_deg_s": 0.5, "controller.limits": "ignore"})
+    assert hard["convergence_time_s"] is None and hard["funnel_violations"] > 0
     assert hard["steady_rmse"] > 0.1
+    aware = _m({"actuators.course_rate_deg_s": 0.5})
+    assert aware["convergence_time_s"] is not None and aware["funnel_violations"] == 0
+    assert aware["steady_rmse"] < 1e-3
     # pitch and speed: the commands themselves respect the limits in the time series
     lim = {
         "actuators.pitch_rate_deg_s": 8.0,
         "actuators.speed_rate": 5.0,
         "actuators.course_rate_deg_s": 2.0,
+        # 8°/s of pitch cannot meet the paper's funnel from its start (the check says
+        # ρ ≤ 0.197): run it anyway, the commands' rates are the point here
+        "funnel.check_feasibility": False,
     }
     res = _run(lim, log_every=1)
     dt = res.dt

@@ -6,6 +6,9 @@ import pytest
 
 from ppcrl.core.plant import follower_rk4, leader_rk4
 
+#: no plant limits: the paper's rates (2)
+NONE = (math.inf, math.inf, math.inf)
+
 
 def _fly_leader(dt: float, t_end: float, rate: float) -> tuple[float, float, float]:
     s = (0.0, 0.0, 100.0, 20.0, 0.3, 0.05)
@@ -52,7 +55,7 @@ def _fly_follower(dt: float, t_end: float) -> tuple:
     """Speed step v: 8 → 12 m/s on a straight course: v = 12 − 4 e^(−t), x = ∫ v."""
     s = (0.0, 0.0, 0.0, 8.0, 0.0, 0.0)
     for _ in range(round(t_end / dt)):
-        s = follower_rk4(*s, 12.0, 0.0, 0.0, 1.0, 10.0, 10.0, dt, *([0.5, -0.2, 0.1] * 3))
+        s = follower_rk4(*s, 12.0, 0.0, 0.0, 1.0, 10.0, 10.0, dt, *([0.5, -0.2, 0.1] * 3), NONE)
     return s
 
 
@@ -74,5 +77,18 @@ def test_course_error_is_wrapped() -> None:
     """Commanding ψ* = ψ + 2π − 0.1 turns by −0.1 rad, not by almost a full circle."""
     s = (0.0, 0.0, 0.0, 8.0, 0.0, 0.0)
     for _ in range(200):
-        s = follower_rk4(*s, 8.0, 2 * math.pi - 0.1, 0.0, 1.0, 10.0, 10.0, 0.01, *([0.0] * 9))
+        s = follower_rk4(*s, 8.0, 2 * math.pi - 0.1, 0.0, 1.0, 10.0, 10.0, 0.01, *([0.0] * 9), NONE)
     assert s[4] == pytest.approx(-0.1, abs=1e-6)
+
+
+def test_plant_limits_bound_the_rates() -> None:
+    """With |v̇| ≤ 1 m/s² a speed step 8 → 12 m/s is a ramp v = 8 + t until η(12 − v) < 1;
+    with |ψ̇| ≤ 0.1 rad/s a course step of 1 rad takes 10 s instead of ~0.5."""
+    s = (0.0, 0.0, 0.0, 8.0, 0.0, 0.0)
+    for _ in range(200):
+        s = follower_rk4(*s, 12.0, 1.0, 0.0, 1.0, 10.0, 10.0, 0.01, *([0.0] * 9), (1.0, 0.1, 9.0))
+    assert s[3] == pytest.approx(10.0, abs=1e-9) and s[4] == pytest.approx(0.2, abs=1e-9)
+    free = (0.0, 0.0, 0.0, 8.0, 0.0, 0.0)
+    for _ in range(200):
+        free = follower_rk4(*free, 12.0, 1.0, 0.0, 1.0, 10.0, 10.0, 0.01, *([0.0] * 9), NONE)
+    assert free[3] > 11.4 and free[4] == pytest.approx(1.0, abs=1e-6)

@@ -223,18 +223,22 @@ def test_suspicious_but_legal_input_warns_one_line_each(tmp_path: Path) -> None:
     res = runner.invoke(
         app,
         [
-            *("validate", "paper", "--set", "leader.speed=100.0"),
+            *("validate", "paper", "--set", "leader.segments=[{start = 30.0, speed = 100.0}]"),
             *("--set", "leader.course_deg=1.5708", "--set", "origin.altitude_m=-600.0"),
         ],
     )
     assert res.exit_code == 0
     warnings = [line for line in res.output.splitlines() if line.startswith("warning: ")]
     assert [w.split(":")[1].strip() for w in warnings] == [
-        "leader.speed",
+        "leader.segments.0.speed",
         "leader.course_deg",
         "leader.position",
     ]
     assert "warning" not in runner.invoke(app, ["validate", "paper"]).output
+    # a leader already outside the envelope at the start is not a warning: no follower can
+    # close on its slot, and the funnel check refuses it in one line
+    fast = runner.invoke(app, ["validate", "paper", "--set", "leader.speed=100.0"])
+    assert fast.exit_code == 2 and "no along-track speed towards its slot" in fast.output
     args = ["run", "paper", "--no-figures", "--acmi-rate", "500", "--set", "sim.duration=1"]
     capped = runner.invoke(app, [*args, "--out", str(tmp_path / "r")])
     assert capped.exit_code == 0

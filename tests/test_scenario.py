@@ -56,12 +56,25 @@ def test_paper_printed_is_rejected_with_uav_axis_error_and_bound() -> None:
 
 
 def test_paper_printed_runs_with_a_funnel_sized_from_the_initial_errors() -> None:
-    sc = load_scenario(
-        "paper-printed", {"funnel.size_from_initial": True, "funnel.rho": 0.08, "sim.duration": 5.0}
-    )
+    sized = {"funnel.size_from_initial": True}
+    # ρ = 0.08 shrinks the 125 m vertical funnel faster than the 4 m/s climb closes it
+    with pytest.raises(ScenarioError, match="UAV 2 cannot follow its funnel on z") as info:
+        load_scenario("paper-printed", {**sized, "funnel.rho": 0.08})
+    assert info.value.field == "funnel.rho"
+    sc = load_scenario("paper-printed", {**sized, "funnel.rho": "auto"})
+    rho = sc._resolved[sc.controller.kind].rho
+    assert 0.01 < rho < 0.08
     res = ppcrl.simulate(sc, log_every=0)
     assert not res.metrics["diverged"]
     assert res.metrics["max_funnel_ratio"] < 1.0
+    # and the check is what keeps it: run anyway at 0.08, the run leaves the funnel
+    rushed = {**sized, "funnel.rho": 0.08, "funnel.check_feasibility": False}
+    assert (
+        ppcrl.simulate(load_scenario("paper-printed", rushed), log_every=0).metrics[
+            "max_funnel_ratio"
+        ]
+        > 1.0
+    )
 
 
 def test_gain_violation_override() -> None:
@@ -88,7 +101,10 @@ def test_unknown_scenario_and_bad_toml(tmp_path) -> None:  # type: ignore[no-unt
 def test_show_round_trips_every_builtin(tmp_path) -> None:  # type: ignore[no-untyped-def]
     for name in builtin_names():
         sc = load_scenario(
-            name, {"funnel.size_from_initial": True} if name == "paper-printed" else None
+            name,
+            {"funnel.size_from_initial": True, "funnel.rho": "auto"}
+            if name == "paper-printed"
+            else None,
         )
         text = scenario_toml(sc)
         assert "[controller.rbf]" in text and "dt = 0.01" in text

@@ -24,6 +24,12 @@ class ScenarioError(PpcrlError, ValueError):
         super().__init__(f"{self.field}: {self.rule}")
 
 
+class InfeasibleFunnel(ScenarioError):
+    """The plant's limits cannot meet the funnel from these initial errors
+    (`ppcrl.engine.limits.check`); it depends on the drawn errors, so a campaign rejects
+    the run, not the campaign."""
+
+
 class CampaignIncomplete(PpcrlError, RuntimeError):
     """A campaign ended with chunks not finished (the CLI exits 5)."""
 

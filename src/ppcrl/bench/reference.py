@@ -6,6 +6,8 @@ Each control step the commands come from the same interpreted step as the naive 
 with the commands held by an adaptive DOP853 at tight tolerances instead of one RK4 step.
 """
 
+import math
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -17,6 +19,8 @@ from ppcrl.core.record import NSTATE
 from ppcrl.engine.batch import Batch
 
 follower_rhs_py = pure(follower_rhs)
+#: the paper's plant has no rate limits
+NO_LIMITS = (math.inf, math.inf, math.inf)
 leader_rhs_py = pure(leader_rhs)
 
 
@@ -48,7 +52,7 @@ def run_reference(
                 o = 6 + 6 * i
                 c = cmds[i]
                 dz[o : o + 6] = follower_rhs_py(
-                    z[o + 3], z[o + 4], z[o + 5], c[0], c[1], c[2], *eta[i]
+                    z[o + 3], z[o + 4], z[o + 5], c[0], c[1], c[2], *eta[i], NO_LIMITS
                 )
             return dz
 

@@ -8,6 +8,7 @@ does not depend on the controller either: every controller flies the same draws 
 random numbers), which makes the controller comparison paired.
 """
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -155,9 +156,13 @@ def _representative(v: Vary) -> Any:
 
 
 def _check_scenario(raw: dict[str, Any]) -> None:
+    """Validate and resolve raw; a funnel infeasible from the base seed's draw is not an
+    error of the spec (each run's own draw is checked, and rejected, when it runs)."""
     from ppcrl.engine.setup import resolve  # local: keep campaign import light
+    from ppcrl.errors import InfeasibleFunnel
 
-    resolve(validate(raw))
+    with contextlib.suppress(InfeasibleFunnel):
+        resolve(validate(raw))
 
 
 def prepare(spec: CampaignSpec, spec_dir: Path | None) -> Plan:

@@ -254,9 +254,11 @@ def run_campaign(
     }
     timing["chunks_finished"] = len(finished)
     summary = write_summary(plan, df, out, timing)
-    bad = int((df["status"] != "ok").sum()) if len(df) else 0
+    rejected = int((df["status"] == "rejected").sum()) if len(df) else 0
+    bad = int((df["status"] != "ok").sum()) - rejected if len(df) else 0
     console.print(
-        f"{len(df)} runs in {elapsed:.1f} s ({bad} failed) → {printable(str(out))}/summary.md",
+        f"{len(df)} runs in {elapsed:.1f} s ({bad} failed, {rejected} rejected by the "
+        f"scenario check) → {printable(str(out))}/summary.md",
         markup=False,
     )
     for c, e in sorted(errors.items()):

@@ -79,7 +79,8 @@ def group_stats(df: pd.DataFrame) -> dict[str, Any]:
     out: dict[str, Any] = {
         "runs": len(df),
         "ok": n,
-        "failed": int((df["status"] != "ok").sum()),
+        "rejected": int((df["status"] == "rejected").sum()),
+        "failed": int((~df["status"].isin(["ok", "rejected"])).sum()),
         "diverged": int(ok["diverged"].fillna(False).astype(bool).sum()),
         "violation": {"count": k, "rate": k / n if n else None, "ci95": [lo, hi]},
     }
@@ -120,7 +121,8 @@ def compute(plan: Plan, df: pd.DataFrame) -> dict[str, Any]:
         {"controller": kind, **group_stats(df[df["controller"] == kind])}
         for kind in spec.controllers
     ]
-    failed = df[df["status"] != "ok"]
+    failed = df[~df["status"].isin(["ok", "rejected"])]
+    rejected = df[df["status"] == "rejected"]
     return {
         "campaign": spec.name,
         "description": spec.description,
@@ -153,6 +155,11 @@ def compute(plan: Plan, df: pd.DataFrame) -> dict[str, Any]:
             for r in failed.head(50).itertuples()
         ],
         "failed_total": len(failed),
+        "rejected_runs": [
+            {"run": int(r.run), "controller": r.controller, "error": r.error}
+            for r in rejected.head(10).itertuples()
+        ],
+        "rejected_total": len(rejected),
     }
 
 
@@ -171,14 +178,14 @@ def _row(g: dict[str, Any], first: str) -> str:
         f"{_fmt(r['q50'])} / {_fmt(r['q95'])} / {_fmt(r['max'])} | "
         f"{_fmt(m['q50'])} / {_fmt(m['q95'])} | "
         f"{_fmt(rm['q50'])} / {_fmt(rm['q95'])} | {_fmt(st['q50'])} / {_fmt(st['q95'])} | "
-        f"{_fmt(sep['min'])} / {_fmt(sep['q05'])} | {g['failed']} |"
+        f"{_fmt(sep['min'])} / {_fmt(sep['q05'])} | {g.get('rejected', 0)} | {g['failed']} |"
     )
 
 
 HEADER = (
     "| {first} | controller | runs | violation rate [95% CI] | worst ratio q50 / q95 / "
     "max | measured ratio q50 / q95 | RMSE (m) q50 / q95 | steady RMSE (m) q50 / q95 | "
-    "min sep. (m) min / q05 | failed |\n|---|---|--:|---|---|---|---|---|---|--:|"
+    "min sep. (m) min / q05 | rejected | failed |\n|---|---|--:|---|---|---|---|---|---|--:|--:|"
 )
 
 
@@ -209,6 +216,9 @@ def markdown(summary: dict[str, Any], figures: list[str], timing: dict[str, Any]
         if summary["varied"]
         else "- varied: nothing",
         f"- failed runs: {summary['failed_total']}",
+        f"- rejected before running (the scenario check: a funnel the limits cannot meet, "
+        f"a start outside it): {summary.get('rejected_total', 0)}; never run, never counted "
+        "as held",
         f"- spec digest: `{summary['digest'][:16]}`",
     ]
     if timing:
@@ -239,6 +249,17 @@ def markdown(summary: dict[str, Any], figures: list[str], timing: dict[str, Any]
         ]
         lines += [
             f"| {f['run']} | {f['controller']} | {f['error']} |" for f in summary["failed_runs"]
+        ]
+    if summary.get("rejected_runs"):
+        lines += [
+            "",
+            "## Rejected runs (first 10)",
+            "",
+            "| run | controller | why |",
+            "|--:|---|---|",
+        ]
+        lines += [
+            f"| {f['run']} | {f['controller']} | {f['error']} |" for f in summary["rejected_runs"]
         ]
     if figures:
         lines += ["", "## Figures", ""]

@@ -1,7 +1,9 @@
 """Run one chunk: build each run's scenario, batch them through the engine, one row per run.
 
 A run whose scenario does not validate or resolve, or whose simulation raises, becomes a
-row with ``status = "failed"`` and its error text; the rest of the chunk goes on. When a
+row with ``status = "failed"`` and its error text (``"rejected"`` when the scenario check
+refuses it before it runs: a funnel the limits cannot meet, a start outside the funnel);
+the rest of the chunk goes on. When a
 batch call raises, its runs are retried one by one so only the culprit fails.
 """
 
@@ -11,6 +13,7 @@ from typing import Any
 import pyarrow as pa
 
 from ppcrl.campaign.plan import Plan
+from ppcrl.errors import ScenarioError
 from ppcrl.scenario.load import validate
 
 #: top-level scalar metrics stored as columns (wall_time_s is left out: not reproducible)
@@ -27,6 +30,7 @@ FLOAT_METRICS = (
     "cost_integral",
     "convergence_time_s",
     "min_separation_m",
+    "funnel_rho",
     "diverged_time_s",
 )
 INT_METRICS = ("funnel_violations", "steps")
@@ -170,6 +174,8 @@ def run_chunk(plan: Plan, chunk: int) -> list[dict[str, Any]]:
                 continue
             try:
                 pending.append((len(rows) - 1, resolve(scenario, kind)))
+            except ScenarioError as exc:  # the scenario check: never run, never held
+                row.update(status="rejected", error=_error_text(exc))
             except Exception as exc:
                 row.update(status="failed", error=_error_text(exc))
     # one call: simulate_runs batches the runs that can share a batch (`structure_key`)

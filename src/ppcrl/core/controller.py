@@ -52,22 +52,30 @@ def velocity_command(
     v_max,
     pitch_max,
     speed_gain,
+    brake_along,
+    brake_cross,
+    brake_vert,
 ):
-    """Saturate U_p in the leader's heading frame and turn V_d = V_r + U_p into (v*, ψ*, θ*).
+    """Saturate U_p in the leader's heading frame and turn V_d = V_r + U_p into the steps of
+    the command (dv, dψ, θ_d) that `governed` makes (v*, ψ*, θ*) of.
 
     (lvx, lvy, lvz): leader velocity, ch, sh = cos, sin of its course ψ_r, lv its speed.
     Along-track the commanded speed stays in [along_min, along_max]·v_r, cross-track and
     vertical corrections within ±cross_max·v_r and ±vert_max·v_r, which keeps V_d from
     pointing backwards (rows ALONG_MIN … PITCH_MAX of P); speed_gain = k_v/η_v is the speed
-    overdrive over the nominal speed rate.
+    overdrive over the nominal speed rate. brake_along, _cross, _vert (m/s; inf: none)
+    bound each axis of the correction further (`brake_speed`, the limits-aware law).
     """
     along = ux * ch + uy * sh
     cross = -ux * sh + uy * ch
     along = min(max(along, (along_min - 1.0) * lv), (along_max - 1.0) * lv)
+    along = min(max(along, -brake_along), brake_along)
     cmax = cross_max * lv
     cross = min(max(cross, -cmax), cmax)
+    cross = min(max(cross, -brake_cross), brake_cross)
     vmax = vert_max * lv
     uz = min(max(uz, -vmax), vmax)
+    uz = min(max(uz, -brake_vert), brake_vert)
     ux = along * ch - cross * sh
     uy = along * sh + cross * ch
     vx = lvx + ux
@@ -79,9 +87,31 @@ def velocity_command(
     psi_d = atan2(vy, vx)
     th_d = atan2(vz, math.sqrt(h2))  # = asin(vz/‖V_d‖), without a division and a √ more
     th_d = min(max(th_d, -pitch_max), pitch_max)
-    v_cmd = v + speed_gain * (v_d - v)
-    psi_cmd = psi + wrap(psi_d - psi)
-    return v_cmd, psi_cmd, th_d
+    return speed_gain * (v_d - v), wrap(psi_d - psi), th_d
+
+
+@jit_internal
+def governed(v, psi, th, dv, dpsi, th_d, gv, gpsi, gth):
+    """The command (v*, ψ*, θ*) from the state (v, ψ, θ), the law's steps dv = (k_v/η_v)
+    (v_d − v), dψ = wrap(ψ_d − ψ) and its θ_d, limits-aware (`controller.limits`,
+    docs/limits.md): |v* − v| ≤ gv, |ψ* − ψ| ≤ gpsi, |θ* − θ| ≤ gth, so that a command
+    rate limiter never runs far ahead of the aircraft. With every bound inf the command is
+    v + dv, ψ + dψ, θ_d bit for bit (the law without limits)."""
+    v_cmd = v + min(max(dv, -gv), gv)
+    psi_cmd = psi + min(max(dpsi, -gpsi), gpsi)
+    th_cmd = min(max(th_d, th - gth), th + gth)
+    return v_cmd, psi_cmd, th_cmd
+
+
+@jit_internal
+def brake_speed(w, accel, lag):
+    """The largest closing speed (m/s) from which an error |w| (m) can still be braked to 0
+    with deceleration `accel` (m/s²) after a lag `lag` (s): √(2 a |w| + (a τ)²) − a τ,
+    the square-root controller's bound; inf when accel is inf (no limit)."""
+    a = accel if accel < math.inf else 0.0
+    at = a * lag
+    ub = math.sqrt(2.0 * a * abs(w) + at * at) - at
+    return ub if accel < math.inf else math.inf
 
 
 @jit_internal

@@ -67,6 +67,26 @@ CMD_PITCH_MAX = _p("cmd_pitch_max")  # (rad)
 RATE_V = _p("rate_speed")  # command rate limits: m/s², rad/s, rad/s (inf = off)
 RATE_PSI = _p("rate_course")
 RATE_TH = _p("rate_pitch")
+# the plant's limits (`plant.*`; inf = none): |v̇| (m/s²), g tan φ_max (m/s², so |ψ̇| ≤ it/v),
+# |θ̇| (rad/s)
+PLANT_ACC = _p("plant_accel_max")
+PLANT_LAT = _p("plant_lateral_max")
+PLANT_Q = _p("plant_pitch_rate_max")
+# the limits-aware law (`controller.limits`; inf = none): the command steps from the state
+# by at most |v* − v| (m/s), |ψ* − ψ| (rad), |θ* − θ| (rad), what the actuators' rate
+# limits let the nominal autopilot follow; and each axis of U_p (along, cross, vertical)
+# by the speed it can brake from with the acceleration it has (`controller.braking`):
+# along BRK_ACC (m/s²), cross min(BRK_LAT, v_r BRK_PSI), vertical v_r BRK_Q, after the
+# loop's lag BRK_TAU (s, 3), plus the disturbance bound on that axis BRK_D (m/s, 3)
+GOV_V = _p("governor_speed")
+GOV_PSI = _p("governor_course")
+GOV_TH = _p("governor_pitch")
+BRK_ACC = _p("brake_along")
+BRK_LAT = _p("brake_lateral")
+BRK_PSI = _p("brake_course_rate")
+BRK_Q = _p("brake_pitch_rate")
+BRK_TAU = _p("brake_lag", 3)
+BRK_D = _p("brake_disturbance", 3)  # the disturbance bound added to each (m/s)
 NOISE_SD = _p("noise_sigma")  # position noise σ (m)
 BIAS = _p("bias", 3)  # position bias (m)
 DRIFT_SD = _p("drift_sigma")  # drift stationary σ (m)

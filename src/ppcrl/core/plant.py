@@ -3,6 +3,8 @@
 Follower state (x, y, z, v, ψ, θ) in the frame of `ppcrl.core.frame`:
   ẋ = v cosψ cosθ + d_x,  ẏ = v sinψ cosθ + d_y,  ż = v sinθ + d_z          (1)
   v̇ = η_v (v* − v),  ψ̇ = η_ψ wrap(ψ* − ψ),  θ̇ = η_θ (θ* − θ)               (2)
+each rate clipped to the plant's limit when one is set (`plant.*`: |v̇| ≤ a_max,
+|ψ̇| ≤ g tan φ_max / v, |θ̇| ≤ θ̇_max; not in the paper, docs/limits.md).
 η = nominal + Δη are rates in 1/s; d (m/s) is the additive disturbance l(t) plus wind.
 Leader (3), with the printed x-row typo (sinθ_r for cosθ_r) fixed:
   ṙ = v_r (cosθ_r cosψ_r, cosθ_r sinψ_r, sinθ_r),
@@ -17,35 +19,61 @@ from ppcrl.core.libm import sincos
 
 
 @jit_inline
-def follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et):
-    """(ẋ, ẏ, ż, v̇, ψ̇, θ̇) without disturbance for command (vc, pc, tc) and rates η."""
+def follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et, limits):
+    """(ẋ, ẏ, ż, v̇, ψ̇, θ̇) without disturbance for command (vc, pc, tc) and rates η;
+    limits = (|v̇|, |ψ̇|, |θ̇|) bounds (m/s², rad/s, rad/s; inf: none, the rates as (2)
+    bit for bit)."""
     sth, cth = sincos(th)
     spsi, cpsi = sincos(psi)
+    amax, rmax, qmax = limits
     return (
         v * cpsi * cth,
         v * spsi * cth,
         v * sth,
-        ev * (vc - v),
-        ep * wrap(pc - psi),
-        et * (tc - th),
+        min(max(ev * (vc - v), -amax), amax),
+        min(max(ep * wrap(pc - psi), -rmax), rmax),
+        min(max(et * (tc - th), -qmax), qmax),
     )
 
 
 @jit_inline
 def follower_rk4(
-    x, y, z, v, psi, th, vc, pc, tc, ev, ep, et, dt, d0x, d0y, d0z, dmx, dmy, dmz, d1x, d1y, d1z
+    x,
+    y,
+    z,
+    v,
+    psi,
+    th,
+    vc,
+    pc,
+    tc,
+    ev,
+    ep,
+    et,
+    dt,
+    d0x,
+    d0y,
+    d0z,
+    dmx,
+    dmy,
+    dmz,
+    d1x,
+    d1y,
+    d1z,
+    limits,
 ):
-    """One RK4 step of (1)–(2); d0, dm, d1 are the disturbance at t, t + dt/2, t + dt."""
+    """One RK4 step of (1)–(2); d0, dm, d1 are the disturbance at t, t + dt/2, t + dt;
+    limits = (|v̇|, |ψ̇|, |θ̇|) bounds held over the step (`follower_rhs`)."""
     h = 0.5 * dt
-    a0, a1, a2, a3, a4, a5 = follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et)
+    a0, a1, a2, a3, a4, a5 = follower_rhs(v, psi, th, vc, pc, tc, ev, ep, et, limits)
     b0, b1, b2, b3, b4, b5 = follower_rhs(
-        v + h * a3, psi + h * a4, th + h * a5, vc, pc, tc, ev, ep, et
+        v + h * a3, psi + h * a4, th + h * a5, vc, pc, tc, ev, ep, et, limits
     )
     c0, c1, c2, c3, c4, c5 = follower_rhs(
-        v + h * b3, psi + h * b4, th + h * b5, vc, pc, tc, ev, ep, et
+        v + h * b3, psi + h * b4, th + h * b5, vc, pc, tc, ev, ep, et, limits
     )
     e0, e1, e2, e3, e4, e5 = follower_rhs(
-        v + dt * c3, psi + dt * c4, th + dt * c5, vc, pc, tc, ev, ep, et
+        v + dt * c3, psi + dt * c4, th + dt * c5, vc, pc, tc, ev, ep, et, limits
     )
     w = dt / 6.0
     return (

@@ -55,6 +55,18 @@ CPMAX = _r("cmd_pitch_max")
 RV = _r("rate_speed")
 RPSI = _r("rate_course")
 RTH = _r("rate_pitch")
+PACC = _r("plant_accel_max")  # the plant's limits (`layout.PLANT_ACC` …)
+PLAT = _r("plant_lateral_max")
+PQ = _r("plant_pitch_rate_max")
+GV = _r("governor_speed")  # the limits-aware law's bounds (`layout.GOV_V` …)
+GPSI = _r("governor_course")
+GTH = _r("governor_pitch")
+BACC = _r("brake_along")
+BLAT = _r("brake_lateral")
+BPSI = _r("brake_course_rate")
+BQ = _r("brake_pitch_rate")
+BTAU = _r("brake_lag", 3)
+BD = _r("brake_disturbance", 3)
 FRAME = _r("frame")  # 1.0, 2.0: OFF is a slot in the leader's frame (`layout.FRAME`)
 PPC = _r("ppc")  # 1.0 when the funnel transformation is on, else 0.0 (`kinds.PPC_ON`)
 AG = _r("actor_gain")  # gain on the actor term (`kinds.ACTOR_GAIN`: 1 full, 0 none)
@@ -133,6 +145,22 @@ COPIED = (
     (RPSI, L.RATE_PSI),
     (RTH, L.RATE_TH),
     (FRAME, L.FRAME),
+    (PACC, L.PLANT_ACC),
+    (PLAT, L.PLANT_LAT),
+    (PQ, L.PLANT_Q),
+    (GV, L.GOV_V),
+    (GPSI, L.GOV_PSI),
+    (GTH, L.GOV_TH),
+    (BACC, L.BRK_ACC),
+    (BLAT, L.BRK_LAT),
+    (BPSI, L.BRK_PSI),
+    (BQ, L.BRK_Q),
+    (BTAU, L.BRK_TAU),
+    (BTAU + 1, L.BRK_TAU + 1),
+    (BTAU + 2, L.BRK_TAU + 2),
+    (BD, L.BRK_D),
+    (BD + 1, L.BRK_D + 1),
+    (BD + 2, L.BRK_D + 2),
 )
 
 

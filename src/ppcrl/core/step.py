@@ -29,7 +29,9 @@ import math
 from ppcrl.core import layout as L
 from ppcrl.core.actor_critic import _learn_delta, adaptive_step, learn_factors
 from ppcrl.core.controller import (
+    brake_speed,
     correction,
+    governed,
     leader_velocity,
     limits_scalar,
     velocity_command,
@@ -48,6 +50,12 @@ from ppcrl.core.record import (
     AG,
     AMAX,
     AMIN,
+    BACC,
+    BD,
+    BLAT,
+    BPSI,
+    BQ,
+    BTAU,
     CH,
     CPMAX,
     CRS,
@@ -62,6 +70,9 @@ from ppcrl.core.record import (
     FRAME,
     GB,
     GC,
+    GPSI,
+    GTH,
+    GV,
     IA2,
     KA,
     KC,
@@ -86,10 +97,13 @@ from ppcrl.core.record import (
     NODES,
     NZ,
     OFF,
+    PACC,
     PC,
     PH,
+    PLAT,
     PMAX,
     PPC,
+    PQ,
     PSI,
     RHO,
     RPSI,
@@ -376,7 +390,18 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
     ux = correction(e0, nu0, gain, o0, w0, zd0, z0, ppc)
     uy = correction(e1, nu1, gain, o1, w1, zd1, z1, ppc)
     uz = correction(e2, nu2, gain, o2, w2, zd2, z2, ppc)
-    v_cmd, psi_cmd, th_cmd = velocity_command(
+    # the limits-aware law's braking bounds per axis of the leader's heading frame
+    ch = buf[p + CH * s]
+    sh = buf[p + SH * s]
+    lv = buf[p + (LEAD + 3) * s]
+    a_cross = min(buf[p + BLAT * s], lv * buf[p + BPSI * s])
+    b_along = brake_speed(w0 * ch + w1 * sh, buf[p + BACC * s], buf[p + BTAU * s])
+    b_cross = brake_speed(-w0 * sh + w1 * ch, a_cross, buf[p + (BTAU + 1) * s])
+    b_vert = brake_speed(w2, lv * buf[p + BQ * s], buf[p + (BTAU + 2) * s])
+    b_along += buf[p + BD * s]
+    b_cross += buf[p + (BD + 1) * s]
+    b_vert += buf[p + (BD + 2) * s]
+    dv, dpsi, th_d = velocity_command(
         ux,
         uy,
         uz,
@@ -396,6 +421,20 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
         buf[p + VMAX * s],
         buf[p + PMAX * s],
         buf[p + KVE * s],
+        b_along,
+        b_cross,
+        b_vert,
+    )
+    v_cmd, psi_cmd, th_cmd = governed(
+        buf[p + V * s],
+        buf[p + PSI * s],
+        buf[p + TH * s],
+        dv,
+        dpsi,
+        th_d,
+        buf[p + GV * s],
+        buf[p + GPSI * s],
+        buf[p + GTH * s],
     )
     return (v_cmd, psi_cmd, th_cmd, ss, ee * sa, e0, e1, e2, o0, o1, o2, et0, et1, et2)
 
@@ -648,7 +687,13 @@ def learn(buf, p, s, dt):
 def plant_step(buf, p, s, dt, d0, dm, d1):
     """Step 4b, the first-order plant: one RK4 step of (1)–(2) with the command (rows
     VC, PC, TC) held and the disturbance at rows d0, dm, d1 (t, t + dt/2, t + dt); then
-    the finiteness probe (state and Ψ̂) into row FIN."""
+    the finiteness probe (state and Ψ̂) into row FIN. The plant's limits (rows PACC, PLAT,
+    PQ; inf: none) bound v̇, ψ̇ (by g tan φ_max over the step's starting speed) and θ̇."""
+    limits = (
+        buf[p + PACC * s],
+        buf[p + PLAT * s] / max(buf[p + V * s], 1e-3),
+        buf[p + PQ * s],
+    )
     nx, ny, nz, nv, npsi, nth = follower_rk4(
         buf[p + X * s],
         buf[p + Y * s],
@@ -672,6 +717,7 @@ def plant_step(buf, p, s, dt, d0, dm, d1):
         buf[p + d1 * s],
         buf[p + (d1 + 1) * s],
         buf[p + (d1 + 2) * s],
+        limits,
     )
     buf[p + X * s] = nx
     buf[p + Y * s] = ny

@@ -7,6 +7,8 @@ to the agents `agents[:m]`. A driver that advances a plant written in Python
 variant (`ppcrl.core.variants`) has its own copies, with its constants.
 """
 
+import math
+
 from ppcrl.core import layout as L
 from ppcrl.core.agent import load, store
 from ppcrl.core.controller import leader_velocity
@@ -94,7 +96,8 @@ def learn_all(rec, n, agents, m, dt):
 def first_order_all(state, command, eta, wind, dt, out):
     """The compiled first-order plant (1)–(2) on arrays, as a Python-level driver's plant
     sees them: state (6, m), command (3, m), eta (3, m), wind (3, m) → out (6, m); the
-    same RK4 step (`follower_rk4`) as `ppcrl.core.step.plant_step`."""
+    same RK4 step (`follower_rk4`) as `ppcrl.core.step.plant_step`, without plant limits
+    (`ppcrl.engine.python_driver` refuses them)."""
     for i in range(state.shape[1]):
         nx, ny, nz, nv, npsi, nth = follower_rk4(
             state[0, i],
@@ -119,6 +122,7 @@ def first_order_all(state, command, eta, wind, dt, out):
             wind[0, i],
             wind[1, i],
             wind[2, i],
+            (math.inf, math.inf, math.inf),
         )
         out[0, i] = nx
         out[1, i] = ny

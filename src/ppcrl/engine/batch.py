@@ -13,6 +13,7 @@ import numpy as np
 
 from ppcrl.core import layout as L
 from ppcrl.core.arrays import Acc, Params, State
+from ppcrl.engine import limits
 from ppcrl.engine.padding import padded, padded_empty, padded_full
 from ppcrl.engine.setup import Resolved
 from ppcrl.errors import ScenarioError
@@ -111,7 +112,7 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     P[L.FRAME] = (2.0 if r.frame_pitch else 1.0) if r.frame_leader else 0.0
     P[L.MU0 : L.MU0 + 3] = r.mu0.T
     P[L.MU_INF] = sc.funnel.mu_inf
-    P[L.RHO] = sc.funnel.rho
+    P[L.RHO] = r.rho
     P[L.ETA : L.ETA + 3] = (eta[None, :] + r.delta_eta).T
     P[L.ETA_NOM : L.ETA_NOM + 3] = eta[:, None]
     P[L.GAIN_C], P[L.GAIN_A], P[L.GAIN_B] = ctl.c, ctl.a, ctl.b
@@ -125,6 +126,7 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     P[L.RATE_V] = act.speed_rate
     P[L.RATE_PSI] = math.radians(act.course_rate_deg_s)
     P[L.RATE_TH] = math.radians(act.pitch_rate_deg_s)
+    limits.fill(P, sc)
     P[L.NOISE_SD] = sen.noise_sigma_m
     P[L.BIAS : L.BIAS + 3] = np.array(sen.bias_m)[:, None]
     P[L.DRIFT_SD], P[L.DRIFT_TAU] = sen.drift_sigma_m, sen.drift_tau_s

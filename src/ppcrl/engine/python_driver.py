@@ -77,6 +77,12 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
         )
     n, dt = batch.steps, batch.dt
     P, IP, RP, RIP, SEG, centres, widths, _, _ = batch.params
+    if np.isfinite(P[L.PLANT_ACC : L.PLANT_Q + 1]).any():
+        raise ScenarioError(
+            "plant",
+            "plant.* limits belong to the compiled first-order model; a Python plant "
+            "brings its own",
+        )
     S, CA, CC, PH_, CMD, _, _, ALIVE, _, LS, GUST, _, _, _, _ = batch.state
     ACC, RACC = batch.acc
     nodes = centres.shape[0]

@@ -44,6 +44,9 @@ class Resolved:
     frame_leader: bool = False
     #: with frame_leader, the slot also pitches with the leader (`formation.pitch`)
     frame_pitch: bool = False
+    #: the funnel's rate ρ (1/s): `funnel.rho`, or the one "auto" picked
+    #: (`ppcrl.engine.limits.check`)
+    rho: float = 0.5
     #: the leader's path as the engine flies it: (start s, speed m/s, course rate rad/s,
     #: pitch rad) rows (`ppcrl.engine.path.segments`: ramps and missions compiled)
     segments: tuple[tuple[float, float, float, float], ...] = ()
@@ -137,7 +140,7 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
 
 
 def _resolve(sc: Scenario) -> Resolved:
-    from ppcrl.engine import graph, path
+    from ppcrl.engine import graph, limits, path
 
     segs = tuple(path.segments(sc.leader, sc.sim.duration))  # or one line naming the field
     rng = np.random.default_rng(sc.sim.seed)
@@ -222,6 +225,8 @@ def _resolve(sc: Scenario) -> Resolved:
             f"({len(bad)} axis/UAV pairs in all); set funnel.size_from_initial = true "
             "to size the funnel from the initial errors",
         )
+    # the funnel's rate: checked against what the limits allow, or picked ("auto")
+    rho = limits.check(sc, seen0, mu0, course)
     init = np.column_stack([lpos + slots0 + err0, speeds, courses, pitches])
     # Δη: listed, else drawn uniformly within ±range
     rngs = np.array(sc.autopilot.delta_eta_range)
@@ -275,6 +280,7 @@ def _resolve(sc: Scenario) -> Resolved:
         run_key=run_key,
         frame_leader=frame_leader,
         frame_pitch=frame_pitch,
+        rho=rho,
         segments=segs,
         neighbours=neighbours,
         edges=_frozen(pairs),

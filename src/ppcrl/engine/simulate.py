@@ -26,6 +26,7 @@ def _results(raw, wall_share: float) -> list[Result]:
     for j, r in enumerate(b.runs):
         a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
         metrics = run_metrics(ACC[:, a : a + m], RACC[:, j], b.dt, b.steps, wall_share)
+        metrics["funnel_rho"] = r.rho  # `funnel.rho`, or what "auto" picked
         log = raw.log[:, :, a : a + m] if raw.log is not None else None
         llog = raw.leader_log[:, :, j] if raw.leader_log is not None else None
         out.append(

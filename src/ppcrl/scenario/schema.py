@@ -8,6 +8,7 @@ Angles in files are in degrees; the engine converts to radians. Position frame: 
 y east, z up (m).
 """
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PrivateAttr, model_validator
@@ -156,7 +157,16 @@ class Autopilot(Strict):
 class Funnel(Strict):
     mu0: Num | Vec3 = Field(4.0, description="initial bound μ₀ (m), scalar or per axis")
     mu_inf: float = Field(0.2, gt=0, description="steady bound μ∞ (m)")
-    rho: float = Field(0.5, ge=0, description="decay rate ρ (1/s)")
+    rho: Annotated[float, Field(ge=0, le=BIG)] | Literal["auto"] = Field(
+        0.5,
+        description="decay rate ρ (1/s), or 'auto': the fastest the limits allow from the "
+        "initial errors (docs/limits.md)",
+    )
+    check_feasibility: bool = Field(
+        True,
+        description="refuse a run whose funnel the plant's limits cannot meet from its "
+        "initial errors (docs/limits.md); false runs it anyway",
+    )
     size_from_initial: bool = Field(False, description="μ₀ per UAV/axis ≥ margin·|ω(0)|")
     initial_margin: float = Field(
         1.25, gt=1, description="margin of size_from_initial: μ₀ ≥ margin·|ω(0)|"
@@ -197,6 +207,18 @@ class Controller(Strict):
     k_v: float = Field(5.0, gt=0, description="speed overdrive of v*")
     psi_hat0: float = Field(0.0, ge=0, description="initial Ψ̂ of (28)")
     allow_gain_violation: bool = Field(False, description="run gains that break (24)")
+    limits: Literal["aware", "ignore"] = Field(
+        "aware",
+        description="'aware': commands stay within what plant.* and actuators.* rate limits "
+        "let the nominal autopilot realise (docs/limits.md); 'ignore': as without limits",
+    )
+    brake_fraction: float = Field(
+        0.5,
+        gt=0,
+        le=1,
+        description="share of the limited acceleration the limits-aware law plans to brake "
+        "with (docs/limits.md)",
+    )
     rbf: Rbf = Field(default_factory=Rbf, description="the RBF network of critic and actor")
 
     @model_validator(mode="after")
@@ -208,6 +230,26 @@ class Controller(Strict):
                 f"k_c={self.k_c:g}, k_a={self.k_a:g}; set controller.allow_gain_violation "
                 "= true to run it anyway"
             )
+        return self
+
+
+class Plant(Strict):
+    accel_max: Limit = Field(
+        Inf, description="|dv/dt| the aircraft can reach (m/s²; inf: none, the paper's)"
+    )
+    bank_max_deg: Limit = Field(
+        Inf,
+        description="steepest bank: the turn rate |dψ/dt| stays ≤ g tan(bank)/v (deg, "
+        "below 90; inf: none, the paper's)",
+    )
+    pitch_rate_max_deg_s: Limit = Field(
+        Inf, description="|dθ/dt| the aircraft can reach (deg/s; inf: none, the paper's)"
+    )
+
+    @model_validator(mode="after")
+    def _bank(self) -> "Plant":
+        if math.isfinite(self.bank_max_deg) and self.bank_max_deg >= 90:
+            raise ValueError("bank_max_deg must be below 90 (or inf)")
         return self
 
 
@@ -496,6 +538,7 @@ class Scenario(Strict):
     sensors: Sensors = Field(default_factory=Sensors)
     link: Link = Field(default_factory=Link)
     actuators: Actuators = Field(default_factory=Actuators)
+    plant: Plant = Field(default_factory=Plant)
     faults: Faults = Field(default_factory=Faults)
     origin: Origin = Field(default_factory=Origin)
     safety: Safety = Field(default_factory=Safety)
