@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ppcrl.bench.pure import pure
-from ppcrl.core.controller import brake_speed, governed, velocity_command
+from ppcrl.core.controller import brake_constants, brake_speed, governed, velocity_command
 from ppcrl.core.frame import wrap
 
 RNG = np.random.default_rng(7)
@@ -82,7 +82,8 @@ def test_the_braking_bound_stops_at_zero_error() -> None:
     within w: u τ + u²/(2a) = w; with no limit (a = inf) the bound is inf."""
     brake = pure(brake_speed, exact=True)
     for w, a, tau in ((5.0, 2.0, 0.2), (0.3, 1.0, 1.0), (40.0, 6.9, 0.1), (0.0, 2.0, 0.2)):
-        u = brake(w, a, tau)
+        k = brake_constants(a, tau)
+        u = brake(w, *k)
         assert u * tau + u * u / (2 * a) == pytest.approx(w, abs=1e-12)
-        assert brake(-w, a, tau) == u
-    assert brake(3.0, math.inf, 0.2) == math.inf
+        assert brake(-w, *k) == u
+    assert brake(3.0, *brake_constants(math.inf, 0.2)) == math.inf

@@ -32,6 +32,8 @@ def test_separation_is_exact(count: int, spacing: float, every: int) -> None:
             "sim.duration": 2.0,
             "sim.separation_every": every,
             "faults.loss": [{"uav": 3, "time_s": 1.0}],
+            # 1.5 m slots: steady funnels of 0.2 m keep them ≥ 0.81 m apart (the check)
+            "safety.min_separation_m": 0.5,
         },
     )
     res = ppcrl.simulate(sc, log_every=1)

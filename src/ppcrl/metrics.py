@@ -60,6 +60,7 @@ def _block(acc: np.ndarray, dt: float, n: int) -> dict[str, Any]:
         "control_energy": float(tot[L.A_ENERGY]),
         "cost_integral": float(tot[L.A_COST]),
         "convergence_time_s": conv,
+        "safety_active_s": float(tot[L.A_SAFE] * dt),
         "candidates": {
             "whole": whole,
             "steady": steady,

@@ -31,6 +31,7 @@ FLOAT_METRICS = (
     "convergence_time_s",
     "min_separation_m",
     "funnel_rho",
+    "safety_active_s",
     "diverged_time_s",
 )
 INT_METRICS = ("funnel_violations", "steps")

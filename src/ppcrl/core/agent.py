@@ -6,6 +6,8 @@ lane of a tile (`buf`, p = the lane, s = T), the interpreted baselines a one-age
 `ppcrl.core.layout`'s.
 """
 
+import math
+
 from ppcrl.core import layout as L
 from ppcrl.core.jit import jit_internal
 from ppcrl.core.kinds import ACTOR_GAIN, PPC_ON
@@ -16,6 +18,7 @@ from ppcrl.core.record import (
     ACC,
     AG,
     COPIED,
+    COPIED_RUN,
     D0,
     DECAY,
     IA2,
@@ -31,6 +34,10 @@ from ppcrl.core.record import (
     NSTATE,
     PH,
     PPC,
+    SB1,
+    SB2,
+    SN1,
+    SN2,
     TRUE_LEAD,
     VC,
 )
@@ -58,6 +65,9 @@ def load(buf, p, s, i, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres, widt
     buf[p + PPC * s] = PPC_ON[kind]
     buf[p + AG * s] = ACTOR_GAIN[kind]
     r = IP[L.RUN, i]
+    for c in range(len(COPIED_RUN)):
+        row, src = COPIED_RUN[c]
+        buf[p + row * s] = RP[src, r]
     for c in range(3):
         # the wind without faults (constant; the fault pre-step overwrites D0 … D1)
         buf[p + (D0 + c) * s] = RP[L.WIND + c, r] + GUST[c, r]
@@ -66,6 +76,12 @@ def load(buf, p, s, i, P, IP, RP, S, CA, CC, PH_, CMD, ACC_, GUST, centres, widt
         buf[p + (TRUE_LEAD + c) * s] = 0.0
     for c in range(L.NACC):
         buf[p + (ACC + c) * s] = ACC_[c, i]
+    # no separation barrier until the filter's pre-pass sets one (`tile._barriers`)
+    buf[p + SB1 * s] = -math.inf
+    buf[p + SB2 * s] = -math.inf
+    for c in range(3):
+        buf[p + (SN1 + c) * s] = 0.0
+        buf[p + (SN2 + c) * s] = 0.0
     for j in range(CA.shape[0]):
         q = p + (NODES + NB * j) * s
         for c in range(3):

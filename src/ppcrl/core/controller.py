@@ -32,6 +32,81 @@ def leader_velocity(lv, lpsi, lth):
 
 
 @jit_internal
+def desired_velocity(
+    ux,
+    uy,
+    uz,
+    lvx,
+    lvy,
+    lvz,
+    ch,
+    sh,
+    lv,
+    along_min,
+    along_max,
+    cross_max,
+    vert_max,
+    brake_along,
+    brake_cross,
+    brake_vert,
+):
+    """V_d = V_r + U_p (m/s) with U_p saturated in the leader's heading frame.
+
+    (lvx, lvy, lvz): leader velocity, ch, sh = cos, sin of its course ψ_r, lv its speed.
+    Along-track the commanded speed stays in [along_min, along_max]·v_r, cross-track and
+    vertical corrections within ±cross_max·v_r and ±vert_max·v_r, which keeps V_d from
+    pointing backwards (rows ALONG_MIN … VERT of P). brake_along, _cross, _vert (m/s; inf:
+    none) bound each axis of the correction further (`brake_speed`, the limits-aware law).
+    """
+    along = ux * ch + uy * sh
+    cross = -ux * sh + uy * ch
+    along = min(max(along, (along_min - 1.0) * lv), (along_max - 1.0) * lv)
+    along = min(max(along, -brake_along), brake_along)
+    cmax = cross_max * lv
+    cross = min(max(cross, -cmax), cmax)
+    cross = min(max(cross, -brake_cross), brake_cross)
+    vmax = vert_max * lv
+    uz = min(max(uz, -vmax), vmax)
+    uz = min(max(uz, -brake_vert), brake_vert)
+    ux = along * ch - cross * sh
+    uy = along * sh + cross * ch
+    return lvx + ux, lvy + uy, lvz + uz
+
+
+@jit_internal
+def velocity_steps(vx, vy, vz, v, psi, v_min, v_max, pitch_max, speed_gain):
+    """The command's steps (dv, dψ, θ_d) that `governed` makes (v*, ψ*, θ*) of, for the
+    desired velocity V_d = (vx, vy, vz): v_d = ‖V_d‖ in [v_min, v_max], ψ_d its course, θ_d
+    its flight-path angle within ±pitch_max; dv = speed_gain (v_d − v) (speed_gain = k_v/η_v,
+    the speed overdrive over the nominal rate), dψ = wrap(ψ_d − ψ)."""
+    h2 = vx * vx + vy * vy
+    speed = math.sqrt(h2 + vz * vz)
+    v_d = min(max(speed, v_min), v_max)
+    psi_d = atan2(vy, vx)
+    th_d = atan2(vz, math.sqrt(h2))  # = asin(vz/‖V_d‖), without a division and a √ more
+    th_d = min(max(th_d, -pitch_max), pitch_max)
+    return speed_gain * (v_d - v), wrap(psi_d - psi), th_d
+
+
+@jit_internal
+def barrier(vx, vy, vz, n1x, n1y, n1z, b1, n2x, n2y, n2z, b2):
+    """V_d projected onto the half-spaces nᵀV ≥ b of the separation filter's two barriers
+    (unit normals n, bounds b in m/s; b = −inf: none), one after the other; and whether
+    either moved it (docs/safety.md). With both bounds −inf V_d is returned bit for bit."""
+    short = b1 - (n1x * vx + n1y * vy + n1z * vz)
+    on1 = short > 0.0
+    vx = vx + short * n1x if on1 else vx
+    vy = vy + short * n1y if on1 else vy
+    vz = vz + short * n1z if on1 else vz
+    short = b2 - (n2x * vx + n2y * vy + n2z * vz)
+    on2 = short > 0.0
+    vx = vx + short * n2x if on2 else vx
+    vy = vy + short * n2y if on2 else vy
+    vz = vz + short * n2z if on2 else vz
+    return vx, vy, vz, on1 | on2
+
+
+@jit_internal
 def velocity_command(
     ux,
     uy,
@@ -56,38 +131,27 @@ def velocity_command(
     brake_cross,
     brake_vert,
 ):
-    """Saturate U_p in the leader's heading frame and turn V_d = V_r + U_p into the steps of
-    the command (dv, dψ, θ_d) that `governed` makes (v*, ψ*, θ*) of.
-
-    (lvx, lvy, lvz): leader velocity, ch, sh = cos, sin of its course ψ_r, lv its speed.
-    Along-track the commanded speed stays in [along_min, along_max]·v_r, cross-track and
-    vertical corrections within ±cross_max·v_r and ±vert_max·v_r, which keeps V_d from
-    pointing backwards (rows ALONG_MIN … PITCH_MAX of P); speed_gain = k_v/η_v is the speed
-    overdrive over the nominal speed rate. brake_along, _cross, _vert (m/s; inf: none)
-    bound each axis of the correction further (`brake_speed`, the limits-aware law).
-    """
-    along = ux * ch + uy * sh
-    cross = -ux * sh + uy * ch
-    along = min(max(along, (along_min - 1.0) * lv), (along_max - 1.0) * lv)
-    along = min(max(along, -brake_along), brake_along)
-    cmax = cross_max * lv
-    cross = min(max(cross, -cmax), cmax)
-    cross = min(max(cross, -brake_cross), brake_cross)
-    vmax = vert_max * lv
-    uz = min(max(uz, -vmax), vmax)
-    uz = min(max(uz, -brake_vert), brake_vert)
-    ux = along * ch - cross * sh
-    uy = along * sh + cross * ch
-    vx = lvx + ux
-    vy = lvy + uy
-    vz = lvz + uz
-    h2 = vx * vx + vy * vy
-    speed = math.sqrt(h2 + vz * vz)
-    v_d = min(max(speed, v_min), v_max)
-    psi_d = atan2(vy, vx)
-    th_d = atan2(vz, math.sqrt(h2))  # = asin(vz/‖V_d‖), without a division and a √ more
-    th_d = min(max(th_d, -pitch_max), pitch_max)
-    return speed_gain * (v_d - v), wrap(psi_d - psi), th_d
+    """`desired_velocity` then `velocity_steps`: U_p saturated in the leader's heading
+    frame and V_d = V_r + U_p turned into the command's steps (dv, dψ, θ_d)."""
+    vx, vy, vz = desired_velocity(
+        ux,
+        uy,
+        uz,
+        lvx,
+        lvy,
+        lvz,
+        ch,
+        sh,
+        lv,
+        along_min,
+        along_max,
+        cross_max,
+        vert_max,
+        brake_along,
+        brake_cross,
+        brake_vert,
+    )
+    return velocity_steps(vx, vy, vz, v, psi, v_min, v_max, pitch_max, speed_gain)
 
 
 @jit_internal
@@ -104,14 +168,20 @@ def governed(v, psi, th, dv, dpsi, th_d, gv, gpsi, gth):
 
 
 @jit_internal
-def brake_speed(w, accel, lag):
+def brake_speed(w, k1, k3):
     """The largest closing speed (m/s) from which an error |w| (m) can still be braked to 0
-    with deceleration `accel` (m/s²) after a lag `lag` (s): √(2 a |w| + (a τ)²) − a τ,
-    the square-root controller's bound; inf when accel is inf (no limit)."""
-    a = accel if accel < math.inf else 0.0
-    at = a * lag
-    ub = math.sqrt(2.0 * a * abs(w) + at * at) - at
-    return ub if accel < math.inf else math.inf
+    with deceleration a after a lag τ: √(2 a |w| + (a τ)²) − a τ, the square-root
+    controller's bound, as √(k1 |w| + k3²) − k3 with k1 = 2a, k3 = a τ
+    (`brake_constants`); k1 = 0, k3 = −inf give inf (no bound) without a select, so that
+    the lane loop stays one vector loop."""
+    return math.sqrt(k1 * abs(w) + k3 * k3) - k3
+
+
+def brake_constants(accel: float, lag: float) -> tuple[float, float]:
+    """(k1, k3) of `brake_speed` for deceleration `accel` (m/s²; inf: none) and lag (s)."""
+    if not math.isfinite(accel):
+        return 0.0, -math.inf
+    return 2.0 * accel, accel * lag
 
 
 @jit_internal

@@ -67,26 +67,6 @@ CMD_PITCH_MAX = _p("cmd_pitch_max")  # (rad)
 RATE_V = _p("rate_speed")  # command rate limits: m/s², rad/s, rad/s (inf = off)
 RATE_PSI = _p("rate_course")
 RATE_TH = _p("rate_pitch")
-# the plant's limits (`plant.*`; inf = none): |v̇| (m/s²), g tan φ_max (m/s², so |ψ̇| ≤ it/v),
-# |θ̇| (rad/s)
-PLANT_ACC = _p("plant_accel_max")
-PLANT_LAT = _p("plant_lateral_max")
-PLANT_Q = _p("plant_pitch_rate_max")
-# the limits-aware law (`controller.limits`; inf = none): the command steps from the state
-# by at most |v* − v| (m/s), |ψ* − ψ| (rad), |θ* − θ| (rad), what the actuators' rate
-# limits let the nominal autopilot follow; and each axis of U_p (along, cross, vertical)
-# by the speed it can brake from with the acceleration it has (`controller.braking`):
-# along BRK_ACC (m/s²), cross min(BRK_LAT, v_r BRK_PSI), vertical v_r BRK_Q, after the
-# loop's lag BRK_TAU (s, 3), plus the disturbance bound on that axis BRK_D (m/s, 3)
-GOV_V = _p("governor_speed")
-GOV_PSI = _p("governor_course")
-GOV_TH = _p("governor_pitch")
-BRK_ACC = _p("brake_along")
-BRK_LAT = _p("brake_lateral")
-BRK_PSI = _p("brake_course_rate")
-BRK_Q = _p("brake_pitch_rate")
-BRK_TAU = _p("brake_lag", 3)
-BRK_D = _p("brake_disturbance", 3)  # the disturbance bound added to each (m/s)
 NOISE_SD = _p("noise_sigma")  # position noise σ (m)
 BIAS = _p("bias", 3)  # position bias (m)
 DRIFT_SD = _p("drift_sigma")  # drift stationary σ (m)
@@ -134,6 +114,29 @@ GUST_A = _rp("gust_amplitude", 3)  # sinusoidal gust amplitude (m/s)
 GUST_F = _rp("gust_frequency")  # sinusoidal gust frequency (Hz)
 TURB_SD = _rp("turbulence_sigma", 3)  # first-order filtered-noise gust σ (m/s)
 TURB_TAU = _rp("turbulence_tau")  # its correlation time (s)
+# per run (one scenario), copied into each agent's record (`record.COPIED_RUN`):
+# the plant's limits (`plant.*`; inf = none): |v̇| (m/s²), g tan φ_max (m/s², so |ψ̇| ≤ it/v),
+# |θ̇| (rad/s)
+PLANT_ACC = _rp("plant_accel_max")
+PLANT_LAT = _rp("plant_lateral_max")
+PLANT_Q = _rp("plant_pitch_rate_max")
+# the limits-aware law (`controller.limits`; inf = none): the command steps from the state
+# by at most |v* − v| (m/s), |ψ* − ψ| (rad), |θ* − θ| (rad), what the actuators' rate
+# limits let the nominal autopilot follow; and each axis of U_p (along, cross, vertical)
+# by the speed it can brake from, √(K1 |ω| + K3²) − K3 + D (`controller.brake_speed`):
+# K1 = 2a, K3 = a τ for the axis's deceleration a and lag τ (K1 = 0, K3 = −inf: no bound),
+# D the disturbance's constant part on that axis (m/s)
+GOV_V = _rp("governor_speed")
+GOV_PSI = _rp("governor_course")
+GOV_TH = _rp("governor_pitch")
+BRK_K1 = _rp("brake_k1", 3)
+BRK_K3 = _rp("brake_k3", 3)
+BRK_D = _rp("brake_disturbance", 3)
+# the separation filter (`safety.filter`; docs/safety.md): on (1.0) or off, the distance it
+# keeps (m) and the barrier's rate γ (1/s)
+SAFE_ON = _rp("safety_on")
+SAFE_D = _rp("safety_distance")
+SAFE_G = _rp("safety_gain")
 NRP = _rp.size
 
 # ---- per-run int parameters RIP (NRI, R) ----
@@ -180,6 +183,7 @@ A_N_STEADY = _a("n_steady")  # samples in the steady window
 A_MAX_RATIO_MEAS = _a("max_ratio_measured")  # max ratio of the error the controller saw
 A_LOST_T = _a("lost_time")  # time the agent was lost (inf if never)
 A_COST = _a("cost")  # ∫ V dt, V = eᵀe + UᵀU
+A_SAFE = _a("safety_active")  # samples at which the separation filter changed V_d
 NACC = _a.size
 
 # ---- per-run accumulators RACC (NRACC, R) ----

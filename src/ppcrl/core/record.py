@@ -55,17 +55,14 @@ CPMAX = _r("cmd_pitch_max")
 RV = _r("rate_speed")
 RPSI = _r("rate_course")
 RTH = _r("rate_pitch")
-PACC = _r("plant_accel_max")  # the plant's limits (`layout.PLANT_ACC` …)
+PACC = _r("plant_accel_max")  # the plant's limits (`layout.PLANT_ACC` …, per run)
 PLAT = _r("plant_lateral_max")
 PQ = _r("plant_pitch_rate_max")
 GV = _r("governor_speed")  # the limits-aware law's bounds (`layout.GOV_V` …)
 GPSI = _r("governor_course")
 GTH = _r("governor_pitch")
-BACC = _r("brake_along")
-BLAT = _r("brake_lateral")
-BPSI = _r("brake_course_rate")
-BQ = _r("brake_pitch_rate")
-BTAU = _r("brake_lag", 3)
+BK1 = _r("brake_k1", 3)
+BK3 = _r("brake_k3", 3)
 BD = _r("brake_disturbance", 3)
 FRAME = _r("frame")  # 1.0, 2.0: OFF is a slot in the leader's frame (`layout.FRAME`)
 PPC = _r("ppc")  # 1.0 when the funnel transformation is on, else 0.0 (`kinds.PPC_ON`)
@@ -88,6 +85,12 @@ D1 = _r("disturbance_t1", 3)
 KEY = _r("key")  # the agent's random key, as the bits of a float64 (`step.draws`)
 ND = _r("drift_draws", 3)  # this step's standard normal draws of the drift (faults)
 NZ = _r("noise_draws", 3)  # and of the position noise
+# the separation filter's two most binding barriers (`tile._barriers`): V_d must satisfy
+# nᵀ V_d ≥ b for each (unit normal n, m/s); b = −inf: none
+SN1 = _r("barrier1_normal", 3)
+SB1 = _r("barrier1_bound")
+SN2 = _r("barrier2_normal", 3)
+SB2 = _r("barrier2_bound")
 # ---- outputs of the control phase, read by the log and the integration phase ----
 SLOT = _r("slot", 3)  # the slot flown now, north/east/up (OFF, turned in the leader frame)
 SV = _r("slot_velocity", 3)  # leader velocity plus the slot's turning (m/s)
@@ -145,19 +148,22 @@ COPIED = (
     (RPSI, L.RATE_PSI),
     (RTH, L.RATE_TH),
     (FRAME, L.FRAME),
+)
+
+#: (record row, row of RP) of the run's parameters copied into each of its agents' records
+COPIED_RUN = (
     (PACC, L.PLANT_ACC),
     (PLAT, L.PLANT_LAT),
     (PQ, L.PLANT_Q),
     (GV, L.GOV_V),
     (GPSI, L.GOV_PSI),
     (GTH, L.GOV_TH),
-    (BACC, L.BRK_ACC),
-    (BLAT, L.BRK_LAT),
-    (BPSI, L.BRK_PSI),
-    (BQ, L.BRK_Q),
-    (BTAU, L.BRK_TAU),
-    (BTAU + 1, L.BRK_TAU + 1),
-    (BTAU + 2, L.BRK_TAU + 2),
+    (BK1, L.BRK_K1),
+    (BK1 + 1, L.BRK_K1 + 1),
+    (BK1 + 2, L.BRK_K1 + 2),
+    (BK3, L.BRK_K3),
+    (BK3 + 1, L.BRK_K3 + 1),
+    (BK3 + 2, L.BRK_K3 + 2),
     (BD, L.BRK_D),
     (BD + 1, L.BRK_D + 1),
     (BD + 2, L.BRK_D + 2),

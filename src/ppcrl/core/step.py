@@ -29,13 +29,16 @@ import math
 from ppcrl.core import layout as L
 from ppcrl.core.actor_critic import _learn_delta, adaptive_step, learn_factors
 from ppcrl.core.controller import (
+    barrier,
     brake_speed,
     correction,
+    desired_velocity,
     governed,
     leader_velocity,
     limits_scalar,
     velocity_command,
     velocity_error_sq,
+    velocity_steps,
 )
 from ppcrl.core.disturbance import additive
 from ppcrl.core.frame import wrap
@@ -50,12 +53,9 @@ from ppcrl.core.record import (
     AG,
     AMAX,
     AMIN,
-    BACC,
     BD,
-    BLAT,
-    BPSI,
-    BQ,
-    BTAU,
+    BK1,
+    BK3,
     CH,
     CPMAX,
     CRS,
@@ -109,8 +109,12 @@ from ppcrl.core.record import (
     RPSI,
     RTH,
     RV,
+    SB1,
+    SB2,
     SH,
     SLOT,
+    SN1,
+    SN2,
     SS,
     SV,
     TC,
@@ -139,16 +143,17 @@ NN = 7
 MEASURED = X
 
 
-def configure(nodes: int, faults: bool, literal: bool) -> dict:
+def configure(nodes: int, faults: bool, literal: bool, safety: bool = False) -> dict:
     """The module constants of a variant: NN, MEASURED (the controller's position rows) and
-    the names of the functions `control` calls as LAW and TRUE_ERROR, so that `control`
-    has no branch on a switch and a switched-off law or fault path is never compiled into
-    a variant."""
+    the names of the functions `control` calls as LAW and TRUE_ERROR and the position law
+    as VELOCITY, so that `control` has no branch on a switch and a switched-off law, fault
+    path or filter is never compiled into a variant."""
     return {
         "NN": nodes,
         "MEASURED": MEAS if faults else X,
         "LAW": "_literal_law" if literal else "_position_law",
         "TRUE_ERROR": "_true_error" if faults else "_same_error",
+        "VELOCITY": "_guarded_velocity" if safety else "_plain_velocity",
     }
 
 
@@ -158,6 +163,8 @@ FUNCTIONS = (
     "measure",
     "packet_velocity",
     "_literal_law",
+    "_plain_velocity",
+    "_guarded_velocity",
     "_position_law",
     "_same_error",
     "_true_error",
@@ -344,6 +351,90 @@ def _literal_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
 
 
 @jit_internal
+def _plain_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
+    """The command's steps (dv, dψ, θ_d) from the correction U_p = (ux, uy, uz): saturated
+    in the leader's frame, V_d = V_slot + U_p (`controller.velocity_command`)."""
+    return velocity_command(
+        ux,
+        uy,
+        uz,
+        buf[p + SV * s],  # the slot's velocity: the leader's, plus its turning
+        buf[p + (SV + 1) * s],
+        buf[p + (SV + 2) * s],
+        buf[p + CH * s],
+        buf[p + SH * s],
+        buf[p + (LEAD + 3) * s],
+        buf[p + V * s],
+        buf[p + PSI * s],
+        buf[p + AMIN * s],
+        buf[p + AMAX * s],
+        buf[p + CRS * s],
+        buf[p + VRT * s],
+        buf[p + VMIN * s],
+        buf[p + VMAX * s],
+        buf[p + PMAX * s],
+        buf[p + KVE * s],
+        b_along,
+        b_cross,
+        b_vert,
+    )
+
+
+@jit_internal
+def _guarded_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
+    """`_plain_velocity` with the separation filter between V_d and the command: V_d
+    projected onto the barriers the tile driver wrote (rows SN1 … SB2,
+    `controller.barrier`), each sample it moved V_d counted (accumulator A_SAFE). Only the
+    variants of batches with the filter on compile it: the barrier's selects keep LLVM
+    from vectorizing the lane loop (docs/safety.md)."""
+    vx, vy, vz = desired_velocity(
+        ux,
+        uy,
+        uz,
+        buf[p + SV * s],
+        buf[p + (SV + 1) * s],
+        buf[p + (SV + 2) * s],
+        buf[p + CH * s],
+        buf[p + SH * s],
+        buf[p + (LEAD + 3) * s],
+        buf[p + AMIN * s],
+        buf[p + AMAX * s],
+        buf[p + CRS * s],
+        buf[p + VRT * s],
+        b_along,
+        b_cross,
+        b_vert,
+    )
+    vx, vy, vz, guarded = barrier(
+        vx,
+        vy,
+        vz,
+        buf[p + SN1 * s],
+        buf[p + (SN1 + 1) * s],
+        buf[p + (SN1 + 2) * s],
+        buf[p + SB1 * s],
+        buf[p + SN2 * s],
+        buf[p + (SN2 + 1) * s],
+        buf[p + (SN2 + 2) * s],
+        buf[p + SB2 * s],
+    )
+    a = p + ACC * s
+    n_safe = buf[a + L.A_SAFE * s]
+    buf[a + L.A_SAFE * s] = n_safe + 1.0 if guarded else n_safe
+    return velocity_steps(
+        vx,
+        vy,
+        vz,
+        buf[p + V * s],
+        buf[p + PSI * s],
+        buf[p + VMIN * s],
+        buf[p + VMAX * s],
+        buf[p + PMAX * s],
+        buf[p + KVE * s],
+    )
+
+
+@jit_internal
 def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
     """The working design of (22) (kinds ppc-rl, no-rl, no-ppc; `ppcrl.core.controller`):
     U_p = −ν ⊙ (c e + e Ψ̂ ‖φ‖²/(2a²) + ½ χ̂_aᵀφ) + ω ζ̇/ζ, saturated in the leader's frame
@@ -393,38 +484,13 @@ def _position_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
     # the limits-aware law's braking bounds per axis of the leader's heading frame
     ch = buf[p + CH * s]
     sh = buf[p + SH * s]
-    lv = buf[p + (LEAD + 3) * s]
-    a_cross = min(buf[p + BLAT * s], lv * buf[p + BPSI * s])
-    b_along = brake_speed(w0 * ch + w1 * sh, buf[p + BACC * s], buf[p + BTAU * s])
-    b_cross = brake_speed(-w0 * sh + w1 * ch, a_cross, buf[p + (BTAU + 1) * s])
-    b_vert = brake_speed(w2, lv * buf[p + BQ * s], buf[p + (BTAU + 2) * s])
+    b_along = brake_speed(w0 * ch + w1 * sh, buf[p + BK1 * s], buf[p + BK3 * s])
+    b_cross = brake_speed(-w0 * sh + w1 * ch, buf[p + (BK1 + 1) * s], buf[p + (BK3 + 1) * s])
+    b_vert = brake_speed(w2, buf[p + (BK1 + 2) * s], buf[p + (BK3 + 2) * s])
     b_along += buf[p + BD * s]
     b_cross += buf[p + (BD + 1) * s]
     b_vert += buf[p + (BD + 2) * s]
-    dv, dpsi, th_d = velocity_command(
-        ux,
-        uy,
-        uz,
-        buf[p + SV * s],  # the slot's velocity: the leader's, plus its turning
-        buf[p + (SV + 1) * s],
-        buf[p + (SV + 2) * s],
-        buf[p + CH * s],
-        buf[p + SH * s],
-        buf[p + (LEAD + 3) * s],
-        buf[p + V * s],
-        buf[p + PSI * s],
-        buf[p + AMIN * s],
-        buf[p + AMAX * s],
-        buf[p + CRS * s],
-        buf[p + VRT * s],
-        buf[p + VMIN * s],
-        buf[p + VMAX * s],
-        buf[p + PMAX * s],
-        buf[p + KVE * s],
-        b_along,
-        b_cross,
-        b_vert,
-    )
+    dv, dpsi, th_d = VELOCITY(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert)
     v_cmd, psi_cmd, th_cmd = governed(
         buf[p + V * s],
         buf[p + PSI * s],
@@ -765,6 +831,7 @@ def log_sample(buf, p, s, LOG, j, i):
     LOG[j, L.LOG_ACTOR_OUT, i] = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
 
 
-#: the defaults of a variant's choices (`configure`): the position law, no faults
+#: the defaults of a variant's choices (`configure`): the position law, no faults, no filter
 LAW = _position_law
 TRUE_ERROR = _same_error
+VELOCITY = _plain_velocity

@@ -38,6 +38,12 @@ from ppcrl.core.record import (
     LVX,
     NB,
     NODES,
+    PSI,
+    SB1,
+    SB2,
+    SN1,
+    SN2,
+    TH,
     TRUE_LEAD,
     V,
     X,
@@ -293,6 +299,8 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
                     for c in range(5):
                         buf[pa + (LVX + c) * T] = rbuf[q + (R_LV + c) * T]
             first = lfirst[rr]
+            if RP[L.SAFE_ON, g0 + rr] != 0.0 and lcount[rr] > 0:
+                _barriers(buf, pos, first, first + lcount[rr], rbuf, q, RP, g0 + rr)
             if FAULTS and lcount[rr] > 0 and IP[L.NBR, agents[first]] == 1:
                 _neighbours(
                     buf,
@@ -520,6 +528,71 @@ def _wind(RP, GUST, RW, r, t, dt):
             if RP[L.GUST_A + ax, r] != 0.0:
                 w += RP[L.GUST_A + ax, r] * sin(2.0 * math.pi * RP[L.GUST_F, r] * th_)
             RW[3 * h + ax, r] = w
+
+
+def _velocity(buf, pa):
+    """The inertial velocity (m/s) of the agent whose record is at pa (no wind)."""
+    sth, cth = sincos(buf[pa + TH * T])
+    spsi, cpsi = sincos(buf[pa + PSI * T])
+    v = buf[pa + V * T]
+    return v * cth * cpsi, v * cth * spsi, v * sth
+
+
+def _barriers(buf, pos, first, last, rbuf, q, RP, r):
+    """The separation filter's barriers for run r's agents (lanes first … last−1): for each
+    agent a, its two nearest others j (followers and the leader) each give the half-space
+    n̂ᵀV_a ≥ n̂ᵀV_j − γ (‖p‖² − d²)/(2‖p‖), p = p_a − p_j, n̂ = p/‖p‖ (the control barrier
+    d/dt(‖p‖² − d²) ≥ −γ (‖p‖² − d²) with j's velocity held), written to rows SN1 … SB2
+    for `step.control` to project V_d onto (`controller.barrier`; docs/safety.md). d is
+    `safety.min_separation_m` plus its margin, γ `safety.filter_gain`; the positions are
+    the true ones (relative navigation between the aircraft is taken as exact)."""
+    d2 = RP[L.SAFE_D, r] * RP[L.SAFE_D, r]
+    gam = RP[L.SAFE_G, r]
+    lx = rbuf[q + R_LS * T]
+    ly = rbuf[q + (R_LS + 1) * T]
+    lz = rbuf[q + (R_LS + 2) * T]
+    lvx = rbuf[q + R_LV * T]
+    lvy = rbuf[q + (R_LV + 1) * T]
+    lvz = rbuf[q + (R_LV + 2) * T]
+    for a in range(first, last):
+        pa = pos[a]
+        ax = buf[pa + X * T]
+        ay = buf[pa + Y * T]
+        az = buf[pa + Z * T]
+        best1 = best2 = math.inf
+        n1x = n1y = n1z = n2x = n2y = n2z = 0.0
+        b1 = b2 = -math.inf
+        for j in range(first - 1, last):
+            if j == a:
+                continue
+            if j < first:  # the leader
+                px, py, pz = ax - lx, ay - ly, az - lz
+                vx, vy, vz = lvx, lvy, lvz
+            else:
+                pj = pos[j]
+                px = ax - buf[pj + X * T]
+                py = ay - buf[pj + Y * T]
+                pz = az - buf[pj + Z * T]
+                vx, vy, vz = _velocity(buf, pj)
+            r2 = px * px + py * py + pz * pz
+            if not r2 > 0.0 or r2 >= best2:
+                continue
+            dist = math.sqrt(r2)
+            nx, ny, nz = px / dist, py / dist, pz / dist
+            b = nx * vx + ny * vy + nz * vz - gam * (r2 - d2) / (2.0 * dist)
+            if r2 < best1:
+                best2, n2x, n2y, n2z, b2 = best1, n1x, n1y, n1z, b1
+                best1, n1x, n1y, n1z, b1 = r2, nx, ny, nz, b
+            else:
+                best2, n2x, n2y, n2z, b2 = r2, nx, ny, nz, b
+        buf[pa + SN1 * T] = n1x
+        buf[pa + (SN1 + 1) * T] = n1y
+        buf[pa + (SN1 + 2) * T] = n1z
+        buf[pa + SB1 * T] = b1
+        buf[pa + SN2 * T] = n2x
+        buf[pa + (SN2 + 1) * T] = n2y
+        buf[pa + (SN2 + 2) * T] = n2z
+        buf[pa + SB2 * T] = b2
 
 
 def _neighbours(

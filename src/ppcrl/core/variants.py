@@ -126,7 +126,7 @@ CALLS = {
     for index, (name, argtypes, restype) in enumerate(BY_ADDRESS)
 }
 #: the scalar parts compiled into the kernel
-_PARTS = ("_wind", "_turbulence", "_neighbours")
+_PARTS = ("_wind", "_turbulence", "_neighbours", "_velocity", "_barriers")
 
 #: seconds to wait for a lane loop the helper is compiling (one takes ≈ 0.1–2 s) before
 #: compiling it here instead: a helper that hangs must not hang this process
@@ -156,20 +156,24 @@ _BUILD_LOCK = threading.Lock()
 
 
 def tiles_for(
-    nodes: int, lanes: int = tile.T, faults: bool = False, literal: bool = False
+    nodes: int,
+    lanes: int = tile.T,
+    faults: bool = False,
+    literal: bool = False,
+    safety: bool = False,
 ) -> "Variant":
     """The tile kernel for an RBF of `nodes` nodes, tiles of `lanes` lanes (T, or SMALL_T
     for small batches), with or without the fault pre-step and the literal law:
     `advance(*args, groups)` (the arguments of `advance_tiles` without F and scratch).
     Compiled on first use, cached."""
-    key = (int(nodes), int(lanes), bool(faults), bool(literal))
+    key = (int(nodes), int(lanes), bool(faults), bool(literal), bool(safety))
     with _BUILD_LOCK:  # the driver's threads may ask for a new variant at the same time
         if key not in _VARIANTS:
             _VARIANTS[key] = Variant(*key)
     return _VARIANTS[key]
 
 
-def compile_lanes(key: tuple[int, int, bool, bool], names: tuple[str, ...]) -> None:
+def compile_lanes(key: tuple[int, int, bool, bool, bool], names: tuple[str, ...]) -> None:
     """Compile (into the on-disk cache) the named lane loops of the variant `key`."""
     v = Variant(*key)
     for name in names:
@@ -178,17 +182,20 @@ def compile_lanes(key: tuple[int, int, bool, bool], names: tuple[str, ...]) -> N
 
 class Variant:
     """Compile-on-first-call copies of the tile functions with NN = nodes, T = lanes,
-    FAULTS = faults, LITERAL = literal."""
+    FAULTS = faults, LITERAL = literal, and the separation filter's position law."""
 
-    def __init__(self, nodes: int, lanes: int, faults: bool, literal: bool) -> None:
+    def __init__(
+        self, nodes: int, lanes: int, faults: bool, literal: bool, safety: bool = False
+    ) -> None:
         if lanes not in (tile.T, tile.SMALL_T):
             raise ValueError(f"lanes: must be {tile.T} or {tile.SMALL_T}, not {lanes}")
         glb = dict(vars(tile))
         glb.update(T=lanes, NN=nodes, FAULTS=faults, LITERAL=literal, **CALLS)
-        choices = step.configure(nodes, faults, literal)
+        choices = step.configure(nodes, faults, literal, safety)
         sglb = dict(vars(step))
         sglb.update(NN=nodes, MEASURED=choices["MEASURED"])
         suffix = f"_n{nodes}_t{lanes}" + ("_f" if faults else "") + ("_l" if literal else "")
+        suffix += "_s" if safety else ""
 
         def copy(
             name: str, module: types.ModuleType = tile, into: dict | None = None
@@ -208,6 +215,7 @@ class Variant:
             glb[name] = sglb[name]
         sglb["LAW"] = sglb[choices["LAW"]]
         sglb["TRUE_ERROR"] = sglb[choices["TRUE_ERROR"]]
+        sglb["VELOCITY"] = sglb[choices["VELOCITY"]]
         # the loops of a Python-level driver (`ppcrl.core.sweep`), compiled on first use
         wglb = dict(vars(sweep))
         wglb.update({name: sglb[name] for name in step.FUNCTIONS})
@@ -227,7 +235,7 @@ class Variant:
             if faults or name not in ("_measure", "_packet_velocity", "_draws")
         }
         self.order = tuple(name for name in ORDER if name in self.lanes)
-        self.key = (nodes, lanes, faults, literal)
+        self.key = (nodes, lanes, faults, literal, safety)
         self.kernel = _kernel(copy("advance_tiles"))
         self.addresses: tuple[int, ...] | None = None
         self._lock = threading.Lock()
@@ -266,7 +274,7 @@ class Variant:
         self.addresses = tuple(addresses[name] for name, _, _ in BY_ADDRESS)
 
 
-def scratch(key: tuple[int, int, bool, bool], RIP: np.ndarray, groups: np.ndarray) -> tuple:
+def scratch(key: tuple[int, int, bool, bool, bool], RIP: np.ndarray, groups: np.ndarray) -> tuple:
     """The kernel's work arrays for these groups (see `tile.advance_tiles`)."""
     nodes, lanes = key[0], key[1]
     first = RIP[L.R_FIRST]
@@ -327,7 +335,9 @@ class _Helper:
         threading.Thread(target=self._read, daemon=True).start()
 
     @classmethod
-    def start(cls, key: tuple[int, int, bool, bool], order: tuple[str, ...]) -> "_Helper | None":
+    def start(
+        cls, key: tuple[int, int, bool, bool, bool], order: tuple[str, ...]
+    ) -> "_Helper | None":
         """Start it on `order` for the variant `key`; None if it cannot start."""
         try:
             process = subprocess.Popen(

@@ -126,7 +126,6 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     P[L.RATE_V] = act.speed_rate
     P[L.RATE_PSI] = math.radians(act.course_rate_deg_s)
     P[L.RATE_TH] = math.radians(act.pitch_rate_deg_s)
-    limits.fill(P, sc)
     P[L.NOISE_SD] = sen.noise_sigma_m
     P[L.BIAS : L.BIAS + 3] = np.array(sen.bias_m)[:, None]
     P[L.DRIFT_SD], P[L.DRIFT_TAU] = sen.drift_sigma_m, sen.drift_tau_s
@@ -184,6 +183,11 @@ def _run_params(r: Resolved) -> tuple[np.ndarray, np.ndarray, Segments]:
     rp[L.GUST_F] = wind.gust_frequency_hz
     rp[L.TURB_SD : L.TURB_SD + 3] = wind.turbulence_sigma
     rp[L.TURB_TAU] = wind.turbulence_tau_s if any(wind.turbulence_sigma) else 0.0
+    limits.fill(rp, sc)
+    saf = sc.safety
+    rp[L.SAFE_ON] = 1.0 if saf.filter else 0.0
+    rp[L.SAFE_D] = saf.min_separation_m + saf.filter_margin_m
+    rp[L.SAFE_G] = saf.filter_gain
     segs = list(r.segments)
     rip = np.zeros(L.NRI, dtype=np.int64)
     rip[L.R_KEY], rip[L.R_NSEG], rip[L.R_COUNT] = r.run_key, len(segs), r.count

@@ -76,7 +76,8 @@ def choose_kernel(batch: Batch, lanes: int | None = None):
     computes the same bits for a batch it can run."""
     lanes = lanes or tile_lanes(batch)
     literal = bool((batch.params.IP[L.KIND] == L.LITERAL).any())
-    return tiles_for(batch.params.centres.shape[0], lanes, has_faults(batch), literal)
+    safety = bool((batch.params.RP[L.SAFE_ON] != 0.0).any())
+    return tiles_for(batch.params.centres.shape[0], lanes, has_faults(batch), literal, safety)
 
 
 def run_groups(first: np.ndarray, count: np.ndarray, target: int) -> np.ndarray:

@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from ppcrl.core import layout as L
+from ppcrl.core.controller import brake_constants
 from ppcrl.core.jit import jit
 from ppcrl.engine.path import G0
 from ppcrl.scenario.schema import Scenario
@@ -48,7 +49,7 @@ def steady_disturbance(sc: Scenario) -> np.ndarray:
 
 def fill(P: np.ndarray, sc: Scenario) -> None:
     """The plant's limits and the limits-aware law's bounds: rows PLANT_ACC … BRK_D of
-    the (NP, m) parameter columns of one run (module docstring)."""
+    the run's (NRP,) parameters (module docstring)."""
     pl, act, ctl = sc.plant, sc.actuators, sc.controller
     eta = np.array(sc.autopilot.eta, dtype=float)
     bank = pl.bank_max_deg
@@ -59,9 +60,10 @@ def fill(P: np.ndarray, sc: Scenario) -> None:
     P[L.PLANT_Q] = qmax
     inf = math.inf
     if ctl.limits != "aware":
-        for row in (L.GOV_V, L.GOV_PSI, L.GOV_TH, L.BRK_ACC, L.BRK_LAT, L.BRK_PSI, L.BRK_Q):
+        for row in (L.GOV_V, L.GOV_PSI, L.GOV_TH):
             P[row] = inf
-        P[L.BRK_TAU : L.BRK_TAU + 3] = 0.0
+        for c in range(3):
+            P[L.BRK_K1 + c], P[L.BRK_K3 + c] = brake_constants(inf, 0.0)
         P[L.BRK_D : L.BRK_D + 3] = 0.0
         return
     course_rate = math.radians(act.course_rate_deg_s)
@@ -70,14 +72,20 @@ def fill(P: np.ndarray, sc: Scenario) -> None:
     P[L.GOV_V] = k * act.speed_rate / eta[0]
     P[L.GOV_PSI] = k * course_rate / eta[1]
     P[L.GOV_TH] = k * pitch_rate / eta[2]
-    P[L.BRK_ACC] = k * min(pl.accel_max, act.speed_rate)
-    P[L.BRK_LAT] = k * lat
-    P[L.BRK_PSI] = k * course_rate
-    P[L.BRK_Q] = k * min(qmax, pitch_rate)
+    # decelerations along, cross, vertical; cross and vertical at the leader's initial
+    # speed v_r (a turn's lateral acceleration v_r ψ̇, a climb's v_r θ̇)
+    v_r = sc.leader.speed
+    decel = (
+        k * min(pl.accel_max, act.speed_rate),
+        k * min(lat, v_r * course_rate),
+        k * v_r * min(qmax, pitch_rate),
+    )
     lag = np.array([1.0 / ctl.k_v, 1.0 / eta[1], 1.0 / eta[2]])
     limited = np.isfinite([act.speed_rate, act.course_rate_deg_s, act.pitch_rate_deg_s])
-    P[L.BRK_TAU : L.BRK_TAU + 3] = (lag + np.where(limited, 1.0 / eta, 0.0))[:, None]
-    P[L.BRK_D : L.BRK_D + 3] = steady_disturbance(sc)[:, None]
+    lag = lag + np.where(limited, 1.0 / eta, 0.0)
+    for c in range(3):
+        P[L.BRK_K1 + c], P[L.BRK_K3 + c] = brake_constants(decel[c], float(lag[c]))
+    P[L.BRK_D : L.BRK_D + 3] = steady_disturbance(sc)
 
 
 # ---- feasibility of the funnel from the initial errors -----------------------------------

@@ -77,7 +77,9 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
         )
     n, dt = batch.steps, batch.dt
     P, IP, RP, RIP, SEG, centres, widths, _, _ = batch.params
-    if np.isfinite(P[L.PLANT_ACC : L.PLANT_Q + 1]).any():
+    if (RP[L.SAFE_ON] != 0.0).any():
+        raise ScenarioError("safety.filter", "runs on the compiled driver only, for now")
+    if np.isfinite(RP[L.PLANT_ACC : L.PLANT_Q + 1]).any():
         raise ScenarioError(
             "plant",
             "plant.* limits belong to the compiled first-order model; a Python plant "

@@ -74,6 +74,84 @@ def leader_frame_to_world(offsets: np.ndarray, course: float, pitch: float) -> n
     return np.column_stack([fh * c - r * s, fh * s + r * c, up])
 
 
+#: the separation filter's pairwise pre-pass is O(n²) per run: formations up to this size
+FILTER_MAX_FOLLOWERS = 256
+
+
+def _check_separation(
+    sc: Scenario, lead: np.ndarray, pos: np.ndarray, slots: np.ndarray, listed: bool
+) -> None:
+    """ScenarioError naming the pair when the steady funnels of two slots (or a slot and
+    the leader) let the UAVs come closer than `safety.min_separation_m` (|δ_i − δ_j| −
+    √3 (μ∞_i + μ∞_j) < d, the funnel boxes' corners), and, with the separation filter on,
+    when two UAVs start closer than d (the filter keeps a distance, it cannot restore one)
+    or the filter cannot run (the literal law, a formation over FILTER_MAX_FOLLOWERS)."""
+    saf = sc.safety
+    d = saf.min_separation_m
+    m = pos.shape[0]
+    if saf.filter:
+        if sc.controller.kind == "literal":
+            raise ScenarioError("safety.filter", "the literal law (22) has no filter seam")
+        if m > FILTER_MAX_FOLLOWERS:
+            raise ScenarioError(
+                "safety.filter",
+                f"runs formations of at most {FILTER_MAX_FOLLOWERS} followers ({m} here)",
+            )
+    if d <= 0 or m == 0:
+        return
+    steady = math.sqrt(3.0) * sc.funnel.mu_inf
+    # slots (the leader's is 0) closer than d + the two steady funnels' corners: a k-d tree
+    # finds the candidates, so large formations cost O(n log n)
+    every = np.vstack([np.zeros((1, 3)), slots])
+    reach = np.full(m + 1, steady)
+    reach[0] = 0.0
+    close = _pairs_within(every, d + 2.0 * steady)
+    if close.size:
+        gap = np.linalg.norm(every[close[:, 0]] - every[close[:, 1]], axis=-1)
+        room = gap - reach[close[:, 0]] - reach[close[:, 1]]
+        worst = int(np.argmin(room))
+        if room[worst] < d:
+            i, j = sorted(int(v) for v in close[worst])
+            raise ScenarioError(
+                _field(j - 1, listed),
+                f"{_who(i)} and {_who(j)} have slots {gap[worst]:.2f} m apart: their steady "
+                f"funnels (μ∞ = {sc.funnel.mu_inf:g} m per axis) let them come within "
+                f"{max(room[worst], 0.0):.2f} m, below safety.min_separation_m = {d:g} m",
+            )
+    if not saf.filter:
+        return
+    every = np.vstack([lead[None, :], pos])
+    close = _pairs_within(every, d)
+    if close.size:
+        dist = np.linalg.norm(every[close[:, 0]] - every[close[:, 1]], axis=-1)
+        worst = int(np.argmin(dist))
+        if dist[worst] < d:
+            i, j = sorted(int(v) for v in close[worst])
+            raise ScenarioError(
+                _field(j - 1, listed),
+                f"{_who(i)} and {_who(j)} start {dist[worst]:.2f} m apart, below "
+                f"safety.min_separation_m = {d:g} m: the separation filter keeps a distance, "
+                "it cannot restore one",
+            )
+
+
+def _pairs_within(points: np.ndarray, r: float) -> np.ndarray:
+    """(K, 2) index pairs i < j of points (n, 3) at most r apart (a k-d tree)."""
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points).query_pairs(r, output_type="ndarray")
+
+
+def _who(k: int) -> str:
+    """Index k of [leader, followers…] as in messages: the leader, UAV 1, …"""
+    return "the leader" if k == 0 else f"UAV {k}"
+
+
+def _field(i: int, listed: bool) -> str:
+    """The field naming follower i (0-based)."""
+    return f"followers.uavs.{i}" if listed else f"followers (UAV {i + 1})"
+
+
 def _weights(value: float | list[float], nodes: int) -> np.ndarray:
     return np.full(nodes, float(value)) if isinstance(value, float | int) else np.array(value)
 
@@ -228,6 +306,7 @@ def _resolve(sc: Scenario) -> Resolved:
     # the funnel's rate: checked against what the limits allow, or picked ("auto")
     rho = limits.check(sc, seen0, mu0, course)
     init = np.column_stack([lpos + slots0 + err0, speeds, courses, pitches])
+    _check_separation(sc, lpos, init[:, :3], slots0, fl.uavs is not None)
     # Δη: listed, else drawn uniformly within ±range
     rngs = np.array(sc.autopilot.delta_eta_range)
     deta = rng.uniform(-1.0, 1.0, size=(m, 3)) * rngs

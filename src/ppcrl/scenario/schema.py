@@ -506,6 +506,25 @@ class Safety(Strict):
         le=BIG,
         description="closest two UAVs may come (m); `ppcrl run --strict` fails a run below it",
     )
+    filter: bool = Field(
+        False,
+        description="keep every pair of followers, and each follower and the leader, at "
+        "least min_separation_m apart: a control-barrier filter on the desired velocity "
+        "(docs/safety.md); it wins over the funnel when they conflict",
+    )
+    filter_gain: float = Field(
+        1.0,
+        gt=0,
+        le=100,
+        description="the barrier's rate γ (1/s): d/dt(‖p_ij‖² − d²) ≥ −γ (‖p_ij‖² − d²)",
+    )
+    filter_margin_m: float = Field(
+        0.5,
+        ge=0,
+        le=BIG,
+        description="the filter keeps min_separation_m plus this (m): room for the "
+        "autopilot's lag behind the filtered command",
+    )
 
 
 class Origin(Strict):
