@@ -115,3 +115,18 @@ def test_the_python_plant_driver_refuses_plant_limits() -> None:
     sc = ppcrl.load_scenario("paper", {"plant.accel_max": 2.0, "sim.duration": 1.0})
     with pytest.raises(ScenarioError, match=r"plant\.\* limits belong to the compiled"):
         ppcrl.simulate(sc, plant=FirstOrderPlant())
+
+
+@pytest.mark.parametrize(
+    ("setting", "field", "rule"),
+    [
+        ("funnel.rho=fast", "funnel.rho", "must be a number ≥ 0 (1/s) or 'auto'"),
+        ("plant.bank_max_deg=95", "plant.bank_max_deg", "must be below 90"),
+        ("controller.limits=maybe", "controller.limits", "aware"),
+    ],
+)
+def test_bad_limits_are_one_line_naming_the_field(setting: str, field: str, rule: str) -> None:
+    res = CliRunner().invoke(app, ["validate", "paper", "--set", setting])
+    assert res.exit_code == 2
+    lines = [line for line in res.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"error: {field}: ") and rule in lines[0]

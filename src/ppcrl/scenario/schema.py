@@ -11,7 +11,15 @@ y east, z up (m).
 import math
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    model_validator,
+)
 
 from ppcrl.core.kinds import ControllerKind
 
@@ -154,10 +162,24 @@ class Autopilot(Strict):
         return self
 
 
+def _below_90(v: float) -> float:
+    if math.isfinite(v) and v >= 90:
+        raise ValueError("must be below 90 (or inf: no limit)")
+    return v
+
+
+def _rate_or_auto(v: object) -> object:
+    if isinstance(v, str) and v != "auto":
+        raise ValueError("must be a number ≥ 0 (1/s) or 'auto'")
+    return v
+
+
 class Funnel(Strict):
     mu0: Num | Vec3 = Field(4.0, description="initial bound μ₀ (m), scalar or per axis")
     mu_inf: float = Field(0.2, gt=0, description="steady bound μ∞ (m)")
-    rho: Annotated[float, Field(ge=0, le=BIG)] | Literal["auto"] = Field(
+    rho: Annotated[
+        Annotated[float, Field(ge=0, le=BIG)] | Literal["auto"], BeforeValidator(_rate_or_auto)
+    ] = Field(
         0.5,
         description="decay rate ρ (1/s), or 'auto': the fastest the limits allow from the "
         "initial errors (docs/limits.md)",
@@ -237,7 +259,7 @@ class Plant(Strict):
     accel_max: Limit = Field(
         Inf, description="|dv/dt| the aircraft can reach (m/s²; inf: none, the paper's)"
     )
-    bank_max_deg: Limit = Field(
+    bank_max_deg: Annotated[Limit, AfterValidator(_below_90)] = Field(
         Inf,
         description="steepest bank: the turn rate |dψ/dt| stays ≤ g tan(bank)/v (deg, "
         "below 90; inf: none, the paper's)",
@@ -245,12 +267,6 @@ class Plant(Strict):
     pitch_rate_max_deg_s: Limit = Field(
         Inf, description="|dθ/dt| the aircraft can reach (deg/s; inf: none, the paper's)"
     )
-
-    @model_validator(mode="after")
-    def _bank(self) -> "Plant":
-        if math.isfinite(self.bank_max_deg) and self.bank_max_deg >= 90:
-            raise ValueError("bank_max_deg must be below 90 (or inf)")
-        return self
 
 
 class Envelope(Strict):
