@@ -6,14 +6,26 @@ import numpy as np
 import pytest
 
 from ppcrl.bench.pure import pure
-from ppcrl.core.controller import brake_constants, brake_speed, governed, velocity_command
+from ppcrl.core.controller import (
+    brake_constants,
+    brake_speed,
+    desired_velocity,
+    governed,
+    velocity_steps,
+)
 from ppcrl.core.frame import wrap
 
 RNG = np.random.default_rng(7)
 
 
 def test_commanded_pitch_is_asin_of_the_climb_ratio_and_course_is_atan2() -> None:
-    command = pure(velocity_command, exact=True)  # the engine's bits, interpreted
+    desired = pure(desired_velocity, exact=True)  # the engine's bits, interpreted
+    steps = pure(velocity_steps, exact=True)
+
+    def command(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, v, psi, a0, a1, cr, vr, v0, v1, pm, kv, *b):  # type: ignore[no-untyped-def]
+        vd = desired(ux, uy, uz, lvx, lvy, lvz, ch, sh, lv, a0, a1, cr, vr, *b)
+        return steps(*vd, v, psi, v0, v1, pm, kv)
+
     for _ in range(200):
         ux, uy, uz = RNG.uniform(-20.0, 20.0, 3)
         lv = RNG.uniform(15.0, 30.0)

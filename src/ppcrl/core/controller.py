@@ -107,54 +107,6 @@ def barrier(vx, vy, vz, n1x, n1y, n1z, b1, n2x, n2y, n2z, b2):
 
 
 @jit_internal
-def velocity_command(
-    ux,
-    uy,
-    uz,
-    lvx,
-    lvy,
-    lvz,
-    ch,
-    sh,
-    lv,
-    v,
-    psi,
-    along_min,
-    along_max,
-    cross_max,
-    vert_max,
-    v_min,
-    v_max,
-    pitch_max,
-    speed_gain,
-    brake_along,
-    brake_cross,
-    brake_vert,
-):
-    """`desired_velocity` then `velocity_steps`: U_p saturated in the leader's heading
-    frame and V_d = V_r + U_p turned into the command's steps (dv, dψ, θ_d)."""
-    vx, vy, vz = desired_velocity(
-        ux,
-        uy,
-        uz,
-        lvx,
-        lvy,
-        lvz,
-        ch,
-        sh,
-        lv,
-        along_min,
-        along_max,
-        cross_max,
-        vert_max,
-        brake_along,
-        brake_cross,
-        brake_vert,
-    )
-    return velocity_steps(vx, vy, vz, v, psi, v_min, v_max, pitch_max, speed_gain)
-
-
-@jit_internal
 def governed(v, psi, th, dv, dpsi, th_d, gv, gpsi, gth):
     """The command (v*, ψ*, θ*) from the state (v, ψ, θ), the law's steps dv = (k_v/η_v)
     (v_d − v), dψ = wrap(ψ_d − ψ) and its θ_d, limits-aware (`controller.limits`,

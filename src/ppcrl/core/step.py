@@ -36,7 +36,6 @@ from ppcrl.core.controller import (
     governed,
     leader_velocity,
     limits_scalar,
-    velocity_command,
     velocity_error_sq,
     velocity_steps,
 )
@@ -163,6 +162,8 @@ FUNCTIONS = (
     "measure",
     "packet_velocity",
     "_literal_law",
+    "_desired",
+    "_steps",
     "_plain_velocity",
     "_guarded_velocity",
     "_position_law",
@@ -351,10 +352,10 @@ def _literal_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
 
 
 @jit_internal
-def _plain_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
-    """The command's steps (dv, dψ, θ_d) from the correction U_p = (ux, uy, uz): saturated
-    in the leader's frame, V_d = V_slot + U_p (`controller.velocity_command`)."""
-    return velocity_command(
+def _desired(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
+    """V_d = V_slot + U_p (m/s), U_p = (ux, uy, uz) saturated in the leader's frame and
+    bounded by the braking speeds b_* (`controller.desired_velocity` on the record's rows)."""
+    return desired_velocity(
         ux,
         uy,
         uz,
@@ -364,16 +365,10 @@ def _plain_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
         buf[p + CH * s],
         buf[p + SH * s],
         buf[p + (LEAD + 3) * s],
-        buf[p + V * s],
-        buf[p + PSI * s],
         buf[p + AMIN * s],
         buf[p + AMAX * s],
         buf[p + CRS * s],
         buf[p + VRT * s],
-        buf[p + VMIN * s],
-        buf[p + VMAX * s],
-        buf[p + PMAX * s],
-        buf[p + KVE * s],
         b_along,
         b_cross,
         b_vert,
@@ -381,30 +376,37 @@ def _plain_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
 
 
 @jit_internal
+def _steps(buf, p, s, vx, vy, vz):
+    """The command's steps (dv, dψ, θ_d) towards V_d = (vx, vy, vz) from the state
+    (`controller.velocity_steps` on the record's rows)."""
+    return velocity_steps(
+        vx,
+        vy,
+        vz,
+        buf[p + V * s],
+        buf[p + PSI * s],
+        buf[p + VMIN * s],
+        buf[p + VMAX * s],
+        buf[p + PMAX * s],
+        buf[p + KVE * s],
+    )
+
+
+@jit_internal
+def _plain_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
+    """The command's steps (dv, dψ, θ_d) from the correction U_p = (ux, uy, uz)."""
+    vx, vy, vz = _desired(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert)
+    return _steps(buf, p, s, vx, vy, vz)
+
+
+@jit_internal
 def _guarded_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
     """`_plain_velocity` with the separation filter between V_d and the command: V_d
     projected onto the barriers the tile driver wrote (rows SN1 … SB2,
     `controller.barrier`), each sample it moved V_d counted (accumulator A_SAFE). Only the
-    variants of batches with the filter on compile it: the barrier's selects keep LLVM
-    from vectorizing the lane loop (docs/safety.md)."""
-    vx, vy, vz = desired_velocity(
-        ux,
-        uy,
-        uz,
-        buf[p + SV * s],
-        buf[p + (SV + 1) * s],
-        buf[p + (SV + 2) * s],
-        buf[p + CH * s],
-        buf[p + SH * s],
-        buf[p + (LEAD + 3) * s],
-        buf[p + AMIN * s],
-        buf[p + AMAX * s],
-        buf[p + CRS * s],
-        buf[p + VRT * s],
-        b_along,
-        b_cross,
-        b_vert,
-    )
+    variants of batches with the filter on compile it, as the barrier's selects stop
+    LLVM vectorizing the lane loop (docs/safety.md)."""
+    vx, vy, vz = _desired(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert)
     vx, vy, vz, guarded = barrier(
         vx,
         vy,
@@ -421,17 +423,7 @@ def _guarded_velocity(buf, p, s, ux, uy, uz, b_along, b_cross, b_vert):
     a = p + ACC * s
     n_safe = buf[a + L.A_SAFE * s]
     buf[a + L.A_SAFE * s] = n_safe + 1.0 if guarded else n_safe
-    return velocity_steps(
-        vx,
-        vy,
-        vz,
-        buf[p + V * s],
-        buf[p + PSI * s],
-        buf[p + VMIN * s],
-        buf[p + VMAX * s],
-        buf[p + PMAX * s],
-        buf[p + KVE * s],
-    )
+    return _steps(buf, p, s, vx, vy, vz)
 
 
 @jit_internal
@@ -531,7 +523,7 @@ def slot(buf, p, s):
     lvy = buf[p + LVY * s]
     lvz = buf[p + LVZ * s]
     hv = math.sqrt(lvx * lvx + lvy * lvy)
-    sp = math.sqrt(hv * hv + lvz * lvz)
+    sp = buf[p + (LEAD + 3) * s]  # the packet's speed, ‖(lvx, lvy, lvz)‖
     cth = hv / sp if sp > 0.0 else 1.0
     sth = lvz / sp if sp > 0.0 else 0.0
     fh = f * cth - u * sth if pitched else f

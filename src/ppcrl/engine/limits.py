@@ -39,53 +39,58 @@ def steady_disturbance(sc: Scenario) -> np.ndarray:
     varying parts (gusts, turbulence, sinusoids) it does not add: a correction that may
     exceed the braking speed overshoots, and under command rate limits oscillates
     (docs/limits.md)."""
-    d = sc.disturbance
-    total = np.abs(np.array(sc.wind.constant, dtype=float))
-    if d.kind == "constant":
-        total = total + np.abs(np.array(d.amplitude, dtype=float))
+    total = _steady_world(sc)
     horizontal = math.hypot(total[0], total[1])
     return np.array([horizontal, horizontal, total[2]])
+
+
+def _lateral(sc: Scenario) -> float:
+    """g tan φ_max (m/s²): the bank limit's lateral acceleration (inf: none)."""
+    bank = sc.plant.bank_max_deg
+    return G0 * math.tan(math.radians(bank)) if math.isfinite(bank) else math.inf
+
+
+def law_bounds(sc: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The limits-aware law's constants, each (3,) for speed, course, pitch (or along,
+    cross, vertical): the governor's bounds on the command's step from the state (m/s,
+    rad, rad), the braking decelerations (m/s²; cross and vertical at the leader's initial
+    speed v_r: a turn's lateral acceleration v_r ψ̇, a climb's v_r θ̇) and the braking lags
+    (s); all inf (lags 0) with `controller.limits = "ignore"` (module docstring)."""
+    pl, act, ctl = sc.plant, sc.actuators, sc.controller
+    if ctl.limits != "aware":
+        return np.full(3, math.inf), np.full(3, math.inf), np.zeros(3)
+    eta = np.array(sc.autopilot.eta, dtype=float)
+    rates = np.array(
+        [act.speed_rate, math.radians(act.course_rate_deg_s), math.radians(act.pitch_rate_deg_s)]
+    )
+    k = ctl.brake_fraction
+    v_r = sc.leader.speed
+    qmax = math.radians(pl.pitch_rate_max_deg_s)
+    decel = k * np.array(
+        [
+            min(pl.accel_max, rates[0]),
+            min(_lateral(sc), v_r * rates[1]),
+            v_r * min(qmax, rates[2]),
+        ]
+    )
+    lag = np.array([1.0 / ctl.k_v, 1.0 / eta[1], 1.0 / eta[2]])
+    lag = lag + np.where(np.isfinite(rates), 1.0 / eta, 0.0)
+    return k * rates / eta, decel, lag
 
 
 def fill(P: np.ndarray, sc: Scenario) -> None:
     """The plant's limits and the limits-aware law's bounds: rows PLANT_ACC … BRK_D of
     the run's (NRP,) parameters (module docstring)."""
-    pl, act, ctl = sc.plant, sc.actuators, sc.controller
-    eta = np.array(sc.autopilot.eta, dtype=float)
-    bank = pl.bank_max_deg
-    lat = G0 * math.tan(math.radians(bank)) if math.isfinite(bank) else math.inf
-    qmax = math.radians(pl.pitch_rate_max_deg_s)
+    pl = sc.plant
     P[L.PLANT_ACC] = pl.accel_max
-    P[L.PLANT_LAT] = lat
-    P[L.PLANT_Q] = qmax
-    inf = math.inf
-    if ctl.limits != "aware":
-        for row in (L.GOV_V, L.GOV_PSI, L.GOV_TH):
-            P[row] = inf
-        for c in range(3):
-            P[L.BRK_K1 + c], P[L.BRK_K3 + c] = brake_constants(inf, 0.0)
-        P[L.BRK_D : L.BRK_D + 3] = 0.0
-        return
-    course_rate = math.radians(act.course_rate_deg_s)
-    pitch_rate = math.radians(act.pitch_rate_deg_s)
-    k = ctl.brake_fraction
-    P[L.GOV_V] = k * act.speed_rate / eta[0]
-    P[L.GOV_PSI] = k * course_rate / eta[1]
-    P[L.GOV_TH] = k * pitch_rate / eta[2]
-    # decelerations along, cross, vertical; cross and vertical at the leader's initial
-    # speed v_r (a turn's lateral acceleration v_r ψ̇, a climb's v_r θ̇)
-    v_r = sc.leader.speed
-    decel = (
-        k * min(pl.accel_max, act.speed_rate),
-        k * min(lat, v_r * course_rate),
-        k * v_r * min(qmax, pitch_rate),
-    )
-    lag = np.array([1.0 / ctl.k_v, 1.0 / eta[1], 1.0 / eta[2]])
-    limited = np.isfinite([act.speed_rate, act.course_rate_deg_s, act.pitch_rate_deg_s])
-    lag = lag + np.where(limited, 1.0 / eta, 0.0)
+    P[L.PLANT_LAT] = _lateral(sc)
+    P[L.PLANT_Q] = math.radians(pl.pitch_rate_max_deg_s)
+    gov, decel, lag = law_bounds(sc)
+    P[L.GOV_V], P[L.GOV_PSI], P[L.GOV_TH] = gov
     for c in range(3):
-        P[L.BRK_K1 + c], P[L.BRK_K3 + c] = brake_constants(decel[c], float(lag[c]))
-    P[L.BRK_D : L.BRK_D + 3] = steady_disturbance(sc)
+        P[L.BRK_K1 + c], P[L.BRK_K3 + c] = brake_constants(float(decel[c]), float(lag[c]))
+    aware = sc.controller.limits == "aware"
+    P[L.BRK_D : L.BRK_D + 3] = steady_disturbance(sc) if aware else 0.0
 
 
 # ---- feasibility of the funnel from the initial errors -----------------------------------
@@ -104,16 +109,18 @@ AXES = ("x", "y", "z")
 
 
 def authority(
-    sc: Scenario, course: float, seen0: np.ndarray, mu_inf: float, mu0: np.ndarray | None = None
+    sc: Scenario, course: float, seen0: np.ndarray, mu_inf: float, mu0: np.ndarray
 ) -> tuple[np.ndarray, ...]:
     """(U, A, τ, D, push, brake): per follower and world axis (M, 3) the closing speed (m/s) the
     law can command towards zero error, the acceleration (m/s²) it can reach, the time
     constant (s) of its response, and the speed (m/s) pushing the error outwards
     throughout, at t = 0 from the leader's course `course` (rad) and the initial errors
-    seen0 (M, 3); push (2, M, 3) a decaying outward speed and its time constant (s).
+    seen0 (M, 3) in funnels ζ(0) = mu0 (M, 3); push (2, M, 3) a decaying outward speed and
+    its time constant (s).
 
-    D is the disturbance's constant part on each world axis (`_steady_world`): gusts, turbulence and
-    sinusoids are left out (a bound on them treated as a steady push rejects what flies). The
+    D is the disturbance's constant part on each world axis (`_steady_world`): gusts,
+    turbulence and sinusoids are left out (a bound on them treated as a steady push rejects
+    what flies). The
     push is what the vertical and cross-track corrections cost on the along-track axis: the
     speed must rise by Δv = v_r (1/(cos θ_c cos ψ_c) − 1) (θ_c, ψ_c the flight-path and
     course offsets of the largest corrections, where those errors exceed μ∞) and until it
@@ -135,8 +142,7 @@ def authority(
     # vertical correction asks for
     v_climb = math.hypot(v_r, env.vertical * v_r)
     vert = min(env.vertical * v_r, v_climb * math.sin(math.radians(env.pitch_max_deg)))
-    bank = pl.bank_max_deg
-    lat = G0 * math.tan(math.radians(bank)) if math.isfinite(bank) else math.inf
+    lat = _lateral(sc)
     # a command rate limiter lets the aware law step the command by brake_fraction of what
     # the nominal autopilot turns into that rate (`fill`: GOV_*), so it gets that share
     gov = ctl.brake_fraction if ctl.limits == "aware" else 1.0
@@ -160,15 +166,10 @@ def authority(
     # braking bound) tilt the velocity by θ_c = asin(u_v/v_r), ψ_c = atan(u_c/v_r), so the
     # speed must rise by Δv = v_r (1/(cos θ_c cos ψ_c) − 1) to keep the along-track
     # speed; until the speed loop has, the follower falls behind by Δv τ_v + Δv²/(2a)
-    k_b = ctl.brake_fraction if ctl.limits == "aware" else 0.0
-    lag_b = np.array([1.0 / ctl.k_v, 1.0 / eta[1], 1.0 / eta[2]])
-    lag_b = lag_b + np.where(limited, 1.0 / eta, 0.0)
-    b_cross = k_b * min(lat, v_r * math.radians(act.course_rate_deg_s))
-    b_vert = k_b * v_r * q
-    mu0_start = np.maximum(np.abs(seen0), 1e-9) if mu0 is None else mu0
-    u_c = np.minimum(cross, _law(np.abs(cross0), mu0_start[:, 1], ctl.c))
+    _, (b_along, b_cross, b_vert), lag_b = law_bounds(sc)
+    u_c = np.minimum(cross, _law(np.abs(cross0), mu0[:, 1], ctl.c))
     u_c = np.minimum(u_c, _brake(np.abs(cross0), b_cross, lag_b[1]))
-    u_v = np.minimum(vert, _law(np.abs(seen0[:, 2]), mu0_start[:, 2], ctl.c))
+    u_v = np.minimum(vert, _law(np.abs(seen0[:, 2]), mu0[:, 2], ctl.c))
     u_v = np.minimum(u_v, _brake(np.abs(seen0[:, 2]), b_vert, lag_b[2]))
     cos_c = np.cos(np.arctan2(u_c, v_r)) * np.cos(np.arcsin(np.minimum(u_v / v_r, 1.0)))
     dv = v_r * (1.0 / cos_c - 1.0)
@@ -199,7 +200,6 @@ def authority(
     # the law's own braking bound per axis (`fill`, rows BRK_*): deceleration and lag
     brake = np.full((2, m, 3), math.inf)
     if ctl.limits == "aware":
-        b_along = k_b * min(pl.accel_max, act.speed_rate)
         for k in range(2):
             if aligned_x if k == 0 else aligned_y:
                 brake[0, :, k], brake[1, :, k] = b_along, lag_b[0]

@@ -99,47 +99,50 @@ def _check_separation(
             )
     if d <= 0 or m == 0:
         return
-    steady = math.sqrt(3.0) * sc.funnel.mu_inf
-    # slots (the leader's is 0) closer than d + the two steady funnels' corners: a k-d tree
-    # finds the candidates, so large formations cost O(n log n)
-    every = np.vstack([np.zeros((1, 3)), slots])
-    reach = np.full(m + 1, steady)
-    reach[0] = 0.0
-    close = _pairs_within(every, d + 2.0 * steady)
-    if close.size:
-        gap = np.linalg.norm(every[close[:, 0]] - every[close[:, 1]], axis=-1)
-        room = gap - reach[close[:, 0]] - reach[close[:, 1]]
-        worst = int(np.argmin(room))
-        if room[worst] < d:
-            i, j = sorted(int(v) for v in close[worst])
-            raise ScenarioError(
-                _field(j - 1, listed),
-                f"{_who(i)} and {_who(j)} have slots {gap[worst]:.2f} m apart: their steady "
-                f"funnels (μ∞ = {sc.funnel.mu_inf:g} m per axis) let them come within "
-                f"{max(room[worst], 0.0):.2f} m, below safety.min_separation_m = {d:g} m",
-            )
+    # the leader (index 0: its slot is 0, no funnel) and the followers' slots, closer than
+    # d once the steady funnels' corners are taken off
+    steady = np.full(m + 1, math.sqrt(3.0) * sc.funnel.mu_inf)
+    steady[0] = 0.0
+    found = _closest(np.vstack([np.zeros((1, 3)), slots]), steady, d)
+    if found is not None:
+        i, j, gap, room = found
+        raise ScenarioError(
+            _field(j - 1, listed),
+            f"{_who(i)} and {_who(j)} have slots {gap:.2f} m apart: their steady funnels "
+            f"(μ∞ = {sc.funnel.mu_inf:g} m per axis) let them come within "
+            f"{max(room, 0.0):.2f} m, below safety.min_separation_m = {d:g} m",
+        )
     if not saf.filter:
         return
-    every = np.vstack([lead[None, :], pos])
-    close = _pairs_within(every, d)
-    if close.size:
-        dist = np.linalg.norm(every[close[:, 0]] - every[close[:, 1]], axis=-1)
-        worst = int(np.argmin(dist))
-        if dist[worst] < d:
-            i, j = sorted(int(v) for v in close[worst])
-            raise ScenarioError(
-                _field(j - 1, listed),
-                f"{_who(i)} and {_who(j)} start {dist[worst]:.2f} m apart, below "
-                f"safety.min_separation_m = {d:g} m: the separation filter keeps a distance, "
-                "it cannot restore one",
-            )
+    found = _closest(np.vstack([lead[None, :], pos]), np.zeros(m + 1), d)
+    if found is not None:
+        i, j, gap, _ = found
+        raise ScenarioError(
+            _field(j - 1, listed),
+            f"{_who(i)} and {_who(j)} start {gap:.2f} m apart, below "
+            f"safety.min_separation_m = {d:g} m: the separation filter keeps a distance, "
+            "it cannot restore one",
+        )
 
 
-def _pairs_within(points: np.ndarray, r: float) -> np.ndarray:
-    """(K, 2) index pairs i < j of points (n, 3) at most r apart (a k-d tree)."""
+def _closest(
+    points: np.ndarray, reach: np.ndarray, d: float
+) -> tuple[int, int, float, float] | None:
+    """The pair i < j of points (n, 3) with the least room |p_i − p_j| − reach_i − reach_j
+    when that is below d, as (i, j, distance, room); else None. A k-d tree finds the
+    candidates, so large formations cost O(n log n)."""
     from scipy.spatial import cKDTree
 
-    return cKDTree(points).query_pairs(r, output_type="ndarray")
+    close = cKDTree(points).query_pairs(d + 2.0 * float(reach.max()), output_type="ndarray")
+    if not close.size:
+        return None
+    gap = np.linalg.norm(points[close[:, 0]] - points[close[:, 1]], axis=-1)
+    room = gap - reach[close[:, 0]] - reach[close[:, 1]]
+    k = int(np.argmin(room))
+    if room[k] >= d:
+        return None
+    i, j = sorted(int(v) for v in close[k])
+    return i, j, float(gap[k]), float(room[k])
 
 
 def _who(k: int) -> str:
