@@ -43,6 +43,7 @@ unset = ["followers.uavs.*.initial_error"]
 [set]
 "sim.duration" = {duration}
 "followers.initial_error_fraction" = 0.9
+"navigation.check" = false
 
 [[vary]]
 field = "sensors.noise_sigma_m"

@@ -24,7 +24,10 @@ def _run(
     duration: float = SHORT,
     log_every: int = 0,
 ) -> ppcrl.Result:
-    sc = ppcrl.load_scenario("paper", {"sim.duration": duration, **(overrides or {})})
+    # the fault models themselves: the funnel check against navigation (tests/
+    # test_navigation.py) would refuse most of these settings
+    over = {"sim.duration": duration, "navigation.check": False, **(overrides or {})}
+    sc = ppcrl.load_scenario("paper", over)
     return ppcrl.simulate_runs([resolve(sc, kind)], log_every=log_every)[0]
 
 
@@ -103,6 +106,10 @@ def test_noise_sigma_01_makes_true_violations_appear() -> None:
     assert noisy["steady_rmse"] > 100 * clean60["steady_rmse"]
     small = _m({"sensors.noise_sigma_m": 0.03}, duration=60.0)
     assert small["funnel_violations"] == 0  # notes §4: σ = 0.03 m holds
+    # and the check refuses σ = 0.1 m against μ∞ = 0.2 m, accepts 0.03 m (6 σ = 0.18 m)
+    with pytest.raises(ppcrl.ScenarioError, match=r"widen it to μ∞ ≥ 0\.6 m"):
+        ppcrl.load_scenario("paper", {"sensors.noise_sigma_m": 0.1})
+    ppcrl.load_scenario("paper", {"sensors.noise_sigma_m": 0.03})
 
 
 def test_bias_shows_as_measured_versus_true(clean: dict[str, Any]) -> None:

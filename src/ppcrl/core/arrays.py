@@ -28,7 +28,7 @@ class State(NamedTuple):
     CC: np.ndarray  # (L, 3, N) critic weights
     PH: np.ndarray  # (N,) Ψ̂
     CMD: np.ndarray  # (3, N) last command (v*, ψ*, θ*)
-    DRIFT: np.ndarray  # (3, N) position-drift state (m)
+    NAV: np.ndarray  # (NNAV, N) the sensor's drift, the last fix and the navigation filter
     PKT: np.ndarray  # (7, N) last leader packet received and its time
     ALIVE: np.ndarray  # (N,) 1 flying, 0 lost, −1 non-finite
     MH: np.ndarray  # (Dm, 3, N) measurement history (sensor delay)

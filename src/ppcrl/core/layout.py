@@ -71,6 +71,7 @@ NOISE_SD = _p("noise_sigma")  # position noise σ (m)
 BIAS = _p("bias", 3)  # position bias (m)
 DRIFT_SD = _p("drift_sigma")  # drift stationary σ (m)
 DRIFT_TAU = _p("drift_tau")  # drift correlation time (s)
+NAV_QW = _p("nav_wind_walk")  # the filter's velocity-disturbance walk q ((m/s)²/s)
 LOSS_P = _p("loss_probability")  # leader packet loss probability
 LOST_AT = _p("lost_at")  # time the follower is lost (s; inf = never)
 # disturbance l(t): constant (3), then amplitude, frequency (Hz), phase (rad), 9 each
@@ -93,6 +94,8 @@ MEAS_DELAY = _i("meas_delay")  # position measurement delay (steps)
 LEAD_DELAY = _i("lead_delay")  # leader-state communication delay (steps)
 DIST_ON = _i("dist_on")  # 1 if l(t) is not identically zero
 MEAS_ON = _i("meas_on")  # 1 if any measurement fault is active
+NAV_KF = _i("nav_kalman")  # 1: the controller's position is the Kalman filter's
+GNSS_EVERY = _i("gnss_every")  # steps between position fixes (1: every step)
 EXTRAP = _i("extrapolate")  # 1: extrapolate a held leader packet by its velocity
 #: 1: the packet is formed from the neighbours' states over the communication graph
 #: (`ppcrl.core.neighbours`), 0: it is the leader's (the paper's)
@@ -103,6 +106,19 @@ NBR_OWN = _i("neighbours_own_velocity")
 EDGE_FIRST = _i("edge_first")  # the agent's in-edges: columns EDGE_FIRST … of the edge arrays
 EDGE_COUNT = _i("edge_count")
 NI = _i.size
+
+# ---- per-agent navigation state NAV (NNAV, N): the sensor's and the estimator's ----
+_n = Rows()
+NAV_DRIFT = _n("drift", 3)  # the sensor's drift, a Gauss–Markov state (m)
+NAV_FIX = _n("fix", 3)  # the last fix, held between fixes without the estimator (m)
+NAV_POS = _n("position", 3)  # the filter's position p̂ (m)
+NAV_WIND = _n("wind", 3)  # its velocity disturbance ŵ (wind + l(t); m/s)
+NAV_BIAS = _n("drift_estimate", 3)  # its estimate of the sensor's drift d̂ (m)
+NAV_U = _n("air_velocity", 3)  # the UAV's air velocity at the previous step (m/s)
+#: its covariance, one for the three axes (same model and fixes on each): the entries
+#: pp, pw, pd, ww, wd, dd of the symmetric 3 × 3 over (p, w, d)
+NAV_COV = _n("covariance", 6, each=("c_pp", "c_pw", "c_pd", "c_ww", "c_wd", "c_dd"))
+NNAV = _n.size
 
 # ---- per-run float parameters RP (NRP, R) ----
 _rp = Rows()

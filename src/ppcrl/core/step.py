@@ -44,6 +44,7 @@ from ppcrl.core.frame import wrap
 from ppcrl.core.funnel import transform
 from ppcrl.core.jit import jit_internal
 from ppcrl.core.libm import exp, f64_to_bits, sincos
+from ppcrl.core.navigation import estimate
 from ppcrl.core.plant import follower_rk4
 from ppcrl.core.rbf import node3
 from ppcrl.core.record import (
@@ -178,12 +179,13 @@ FUNCTIONS = (
 
 
 @jit_internal
-def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
+def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, NAV, MH, LH, RW):
     """Step 1 with faults: leader packet, measured position and disturbance of agent i
     (column of the batch arrays) of run r into its record.
 
-    PKT (7, N) holds each agent's last received packet and its time, DRIFT (3, N) the
-    drift state, MH (D, 3, N) the measurement history, LH (D, 6, R) the leader history
+    PKT (7, N) holds each agent's last received packet and its time, NAV (NNAV, N) the
+    sensor's drift, the last fix and the navigation filter (`ppcrl.core.navigation`),
+    MH (D, 3, N) the measurement history, LH (D, 6, R) the leader history
     (sample k already written), RW (9, R) the run's wind at t, t + dt/2, t + dt.
     """
     if IP[L.NBR, i] == 0:  # the leader's packet; with neighbours `tile._neighbours` made it
@@ -226,11 +228,13 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
             dec = exp(-dt / P[L.DRIFT_TAU, i])
             sd = P[L.DRIFT_SD, i] * math.sqrt(1.0 - dec * dec)
             for ax in range(3):
-                DRIFT[ax, i] = DRIFT[ax, i] * dec + sd * buf[p + (ND + ax) * s]
+                NAV[L.NAV_DRIFT + ax, i] = (
+                    NAV[L.NAV_DRIFT + ax, i] * dec + sd * buf[p + (ND + ax) * s]
+                )
         sig = P[L.NOISE_SD, i]
-        mx = mx + P[L.BIAS, i] + DRIFT[0, i]
-        my = my + P[L.BIAS + 1, i] + DRIFT[1, i]
-        mz = mz + P[L.BIAS + 2, i] + DRIFT[2, i]
+        mx = mx + P[L.BIAS, i] + NAV[L.NAV_DRIFT, i]
+        my = my + P[L.BIAS + 1, i] + NAV[L.NAV_DRIFT + 1, i]
+        mz = mz + P[L.BIAS + 2, i] + NAV[L.NAV_DRIFT + 2, i]
         if sig > 0.0:
             mx += sig * buf[p + NZ * s]
             my += sig * buf[p + (NZ + 1) * s]
@@ -245,6 +249,34 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
             mx = MH[km, 0, i]
             my = MH[km, 1, i]
             mz = MH[km, 2, i]
+        every = IP[L.GNSS_EVERY, i]
+        fix = every <= 1 or k % every == 0
+        if IP[L.NAV_KF, i] == 1:
+            sth, cth = sincos(buf[p + TH * s])
+            spsi, cpsi = sincos(buf[p + PSI * s])
+            v = buf[p + V * s]
+            mx, my, mz = estimate(
+                NAV,
+                i,
+                k,
+                dt,
+                fix,
+                (mx, my, mz),
+                (v * cth * cpsi, v * cth * spsi, v * sth),
+                sig * sig,
+                P[L.NAV_QW, i],
+                P[L.DRIFT_SD, i],
+                P[L.DRIFT_TAU, i],
+                dm * dt,
+            )
+        elif every > 1:  # the last fix, held
+            if fix:
+                NAV[L.NAV_FIX, i] = mx
+                NAV[L.NAV_FIX + 1, i] = my
+                NAV[L.NAV_FIX + 2, i] = mz
+            mx = NAV[L.NAV_FIX, i]
+            my = NAV[L.NAV_FIX + 1, i]
+            mz = NAV[L.NAV_FIX + 2, i]
     buf[p + MEAS * s] = mx
     buf[p + (MEAS + 1) * s] = my
     buf[p + (MEAS + 2) * s] = mz

@@ -173,7 +173,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
     ) = scratch
     nrow = NODES + NB * NN
     P, IP, RP, RIP, SEG, centres, widths, EDGE, EDGEI = params
-    S, CA, CC, PH_, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, EPKT, AH = state
+    S, CA, CC, PH_, CMD, NAV, PKT, ALIVE, MH, LS, GUST, LH, RW, EPKT, AH = state
     ACC_, RACC = acc
     LOG, LLOG = logs
     Dl = LH.shape[0]
@@ -329,7 +329,7 @@ def _segment(k0, k1, cfg, params, state, acc, logs, g0, nr, m, scratch, F):
             if FAULTS:
                 if tile_draws[tl] != 0:
                     _draws_at(F, buf, b0, k, tile_draws[tl] & 1 != 0, tile_draws[tl] & 2 != 0)
-                _measure_at(F, buf, b0, nl, agents, tl * T, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
+                _measure_at(F, buf, b0, nl, agents, tl * T, k, t, dt, P, IP, PKT, NAV, MH, LH, RW)
                 _packet_velocity_at(F, buf, b0)
             _pad_at(F, buf, b0, nl)
             _control_at(F, buf, b0, t, k, k > 0, k >= steady_from, dt)
@@ -722,11 +722,11 @@ def _integrate(buf, b, dt):
         plant_step(tb, l, T, dt, D0, D0 + 3 if FAULTS else D0, D0 + 6 if FAULTS else D0)
 
 
-def _measure(buf, b, nl, agents, o, k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW):
+def _measure(buf, b, nl, agents, o, k, t, dt, P, IP, PKT, NAV, MH, LH, RW):
     """Step phase 1 (faults) on the tile's nl agents (agents[o + l])."""
     for l in range(nl):
         i = agents[o + l]
-        measure(buf, b + l, T, i, IP[L.RUN, i], k, t, dt, P, IP, PKT, DRIFT, MH, LH, RW)
+        measure(buf, b + l, T, i, IP[L.RUN, i], k, t, dt, P, IP, PKT, NAV, MH, LH, RW)
 
 
 def _draws(buf, b, k, drift, noise):

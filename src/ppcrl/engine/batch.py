@@ -13,7 +13,7 @@ import numpy as np
 
 from ppcrl.core import layout as L
 from ppcrl.core.arrays import Acc, Params, State
-from ppcrl.engine import limits
+from ppcrl.engine import limits, navigation
 from ppcrl.engine.padding import padded, padded_empty, padded_full
 from ppcrl.engine.setup import Resolved
 from ppcrl.errors import ScenarioError
@@ -43,7 +43,8 @@ class Batch:
 
 
 def fault_signature(r: Resolved) -> tuple[bool, ...]:
-    """Which fault models the run has on: noise, bias, drift, sensor delay, link delay,
+    """Which fault models the run has on: noise, bias, drift, sensor delay, fixes slower
+    than the step, the navigation filter, link delay,
     extrapolation, packet loss, l(t), gusts, turbulence, neighbour information — what sets
     the flags and rows
     `has_faults` reads (`_fill_agent_params`, `_run_params`; tests/test_tiles.py checks
@@ -55,6 +56,8 @@ def fault_signature(r: Resolved) -> tuple[bool, ...]:
         any(sen.bias_m),
         sen.drift_sigma_m > 0,
         sen.delay_s > 0,
+        navigation.gnss_every(sc) > 1,
+        sc.navigation.estimator == "kalman",
         round(link.delay_s / r.dt) > 0,
         link.extrapolate,
         link.loss_probability > 0,
@@ -129,6 +132,7 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     P[L.NOISE_SD] = sen.noise_sigma_m
     P[L.BIAS : L.BIAS + 3] = np.array(sen.bias_m)[:, None]
     P[L.DRIFT_SD], P[L.DRIFT_TAU] = sen.drift_sigma_m, sen.drift_tau_s
+    P[L.NAV_QW] = sc.navigation.wind_walk**2
     P[L.LOSS_P] = link.loss_probability
     P[L.LOST_AT] = r.lost_at
     P[L.DIST : L.DIST + 30] = r.dist.T
@@ -139,8 +143,12 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     IP[L.MEAS_DELAY] = round(sen.delay_s / dt)
     IP[L.LEAD_DELAY] = round(link.delay_s / dt)
     IP[L.DIST_ON] = int(np.any(r.dist != 0.0))
+    kalman = sc.navigation.estimator == "kalman"
+    every = navigation.gnss_every(sc)
     meas = sen.noise_sigma_m > 0 or any(sen.bias_m) or sen.drift_sigma_m > 0 or sen.delay_s > 0
-    IP[L.MEAS_ON] = int(meas)
+    IP[L.MEAS_ON] = int(meas or kalman or every > 1)
+    IP[L.NAV_KF] = int(kalman)
+    IP[L.GNSS_EVERY] = every
     IP[L.EXTRAP] = int(link.extrapolate)
     IP[L.NBR] = int(r.neighbours)
     IP[L.NBR_OWN] = int(r.neighbours and sc.communication.velocity == "own")
@@ -222,6 +230,7 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     ne = sum(r.edges.shape[0] for r in runs)
     EDGE = padded_full((L.NEDGE, max(ne, 1)), 0.0)
     EDGEI = padded_full((L.NEDGEI, max(ne, 1)), -1, np.int64)
+    NAV = padded_full((L.NNAV, n), 0.0)
     rps, rips, segs_all = [], [], []
     col = 0
     e0 = 0
@@ -230,6 +239,9 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
         _fill_agent_params(P[:, c0:c1], IP[:, c0:c1], r, j)
         e0 = _fill_edges(EDGE, EDGEI, IP[:, c0:c1], r, c0, e0)
         S[:, c0:c1] = r.init.T
+        NAV[L.NAV_COV : L.NAV_COV + 6, c0:c1] = np.array(navigation.covariance0(r.scenario))[
+            :, None
+        ]
         CA[:, :, c0:c1] = r.actor0.T[:, None, :]
         CC[:, :, c0:c1] = r.critic0.T[:, None, :]
         PH[c0:c1] = r.scenario.controller.psi_hat0
@@ -246,7 +258,6 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     for j, segs in enumerate(segs_all):
         SEG[: len(segs), :, j] = np.array(segs)
     CMD = padded(S[3:6])
-    DRIFT = padded_full((3, n), 0.0)
     PKT = padded_full((7, n), 0.0)
     # with neighbours, a follower's first estimate of the leader's velocity is its own
     PKT[3:6] = np.where(IP[L.NBR] == 1, S[3:6], 0.0)
@@ -273,7 +284,7 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     dh = int(IP[L.LEAD_DELAY, IP[L.NBR] == 1].max(initial=0)) + 1
     AH = padded_full((dh, 6, n) if ne else (1, 6, 1), 0.0)
     params = Params(P, IP, RP, RIP, SEG, centres6, np.array(first.widths, order="C"), EDGE, EDGEI)
-    state = State(S, CA, CC, PH, CMD, DRIFT, PKT, ALIVE, MH, LS, GUST, LH, RW, EPKT, AH)
+    state = State(S, CA, CC, PH, CMD, NAV, PKT, ALIVE, MH, LS, GUST, LH, RW, EPKT, AH)
     return Batch(
         runs=runs,
         dt=dt,

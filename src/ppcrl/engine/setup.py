@@ -221,7 +221,7 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
 
 
 def _resolve(sc: Scenario) -> Resolved:
-    from ppcrl.engine import graph, limits, path
+    from ppcrl.engine import graph, limits, navigation, path
 
     segs = tuple(path.segments(sc.leader, sc.sim.duration))  # or one line naming the field
     rng = np.random.default_rng(sc.sim.seed)
@@ -308,6 +308,9 @@ def _resolve(sc: Scenario) -> Resolved:
         )
     # the funnel's rate: checked against what the limits allow, or picked ("auto")
     rho = limits.check(sc, seen0, mu0, course)
+    # and against what navigation allows
+    fastest = max([lead.speed, *(seg[1] for seg in segs)])
+    navigation.check(sc, mu0, rho, fastest, round(sc.sim.duration / sc.sim.dt))
     init = np.column_stack([lpos + slots0 + err0, speeds, courses, pitches])
     _check_separation(sc, lpos, init[:, :3], slots0, fl.uavs is not None)
     # Δη: listed, else drawn uniformly within ±range

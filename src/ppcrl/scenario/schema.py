@@ -315,6 +315,43 @@ class Sensors(Strict):
     drift_sigma_m: float = Field(0.0, ge=0, description="random-walk drift, steady σ (m)")
     drift_tau_s: float = Field(60.0, gt=0, description="drift correlation time (s)")
     delay_s: float = Field(0.0, ge=0, le=10, description="measurement delay (s)")
+    gnss_rate_hz: float | None = Field(
+        None,
+        gt=0,
+        le=1000,
+        description="position fixes per second (Hz; a whole number of steps apart); "
+        "none: a fix every step. Between fixes the controller has the estimator's "
+        "prediction (navigation.estimator = 'kalman') or the last fix held",
+    )
+
+
+class Navigation(Strict):
+    estimator: Literal["none", "kalman"] = Field(
+        "none",
+        description="what the controller's position is: 'none' the sensor's measurement "
+        "(the paper's), 'kalman' a per-UAV Kalman filter on position, velocity "
+        "disturbance and the sensor's drift, fed by the fixes and predicted by the UAV's "
+        "own air velocity (docs/navigation.md)",
+    )
+    wind_walk: float = Field(
+        0.5,
+        gt=0,
+        le=1000,
+        description="the filter's model of the velocity disturbance (wind + l(t)): a "
+        "random walk of this intensity (m/s per √s)",
+    )
+    wind_prior: float = Field(
+        2.0,
+        ge=0,
+        le=BIG,
+        description="the filter's initial σ of the velocity disturbance (m/s)",
+    )
+    check: bool = Field(
+        True,
+        description="refuse a run whose funnel ζ(t) is narrower than the navigation "
+        "error allows (6 σ of the position the controller is given + |bias|, and delay and "
+        "held fixes without the filter: docs/navigation.md); false runs it anyway",
+    )
 
 
 class Link(Strict):
@@ -571,6 +608,7 @@ class Scenario(Strict):
     disturbance: Disturbance = Field(default_factory=Disturbance)
     wind: Wind = Field(default_factory=Wind)
     sensors: Sensors = Field(default_factory=Sensors)
+    navigation: Navigation = Field(default_factory=Navigation)
     link: Link = Field(default_factory=Link)
     actuators: Actuators = Field(default_factory=Actuators)
     plant: Plant = Field(default_factory=Plant)
@@ -601,6 +639,19 @@ class Scenario(Strict):
             why = check_edges(edges, n) if edges is not None and used else None
             if why is not None:
                 raise ValueError(f"{path}: {why}")
+        sen = self.sensors
+        if sen.gnss_rate_hz is not None:
+            steps = 1.0 / (sen.gnss_rate_hz * self.sim.dt)
+            if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6 * steps:
+                raise ValueError(
+                    f"sensors.gnss_rate_hz: {sen.gnss_rate_hz:g} Hz is not a whole number of "
+                    f"steps of sim.dt = {self.sim.dt:g} s apart (1/(rate·dt) = {steps:.4g})"
+                )
+        if self.navigation.estimator == "kalman" and sen.noise_sigma_m <= 0:
+            raise ValueError(
+                "navigation.estimator: 'kalman' needs the fixes' accuracy, "
+                "sensors.noise_sigma_m > 0 (m)"
+            )
         comm = self.communication
         own = comm.information == "neighbours" and comm.velocity == "own"
         if own and self.formation.frame == "leader":
