@@ -106,10 +106,10 @@ def test_noise_sigma_01_makes_true_violations_appear() -> None:
     assert noisy["steady_rmse"] > 100 * clean60["steady_rmse"]
     small = _m({"sensors.noise_sigma_m": 0.03}, duration=60.0)
     assert small["funnel_violations"] == 0  # notes §4: σ = 0.03 m holds
-    # and the check refuses σ = 0.1 m against μ∞ = 0.2 m, accepts 0.03 m (6 σ = 0.18 m)
-    with pytest.raises(ppcrl.ScenarioError, match=r"widen it to μ∞ ≥ 0\.6 m"):
+    # and the check refuses σ = 0.1 m against μ∞ = 0.2 m, accepts 0.02 m (8 σ = 0.16 m)
+    with pytest.raises(ppcrl.ScenarioError, match=r"widen it to μ∞ ≥ 0\.8 m"):
         ppcrl.load_scenario("paper", {"sensors.noise_sigma_m": 0.1})
-    ppcrl.load_scenario("paper", {"sensors.noise_sigma_m": 0.03})
+    ppcrl.load_scenario("paper", {"sensors.noise_sigma_m": 0.02})
 
 
 def test_bias_shows_as_measured_versus_true(clean: dict[str, Any]) -> None:

@@ -83,8 +83,10 @@ def test_the_check_refuses_a_funnel_narrower_than_the_filter_allows() -> None:
     rule = err.value.rule
     assert "the filter's σ is" in rule and "widen it to μ∞ ≥" in rule
     need = float(rule.split("μ∞ ≥ ")[1].split(" m")[0])
-    # the bound it quotes is accepted, and that run holds its funnel
+    # the bounds it quotes are accepted, and that run holds its funnel
     ok = {**GNSS, "navigation.estimator": "kalman", "funnel.mu_inf": need}
+    if "μ₀ ≥ " in rule:
+        ok["funnel.mu0"] = float(rule.split("μ₀ ≥ ")[1].split(" m")[0])
     ok["safety.min_separation_m"] = 0.0
     m = ppcrl.simulate(_scenario(ok), log_every=0).metrics
     assert m["funnel_violations"] == 0 and not m["diverged"]
@@ -95,7 +97,7 @@ def test_the_check_refuses_a_funnel_narrower_than_the_filter_allows() -> None:
 
 
 def test_the_check_counts_bias_held_fixes_and_delay() -> None:
-    with pytest.raises(ScenarioError, match=r"6 σ \+ \|bias\|"):
+    with pytest.raises(ScenarioError, match=r"8 σ \+ \|bias\|"):
         _scenario({"sensors.bias_m": [0.0, 0.0, 0.25]})
     with pytest.raises(ScenarioError, match="funnel on z is"):
         _scenario({"sensors.bias_m": [0.0, 0.0, 0.25]})
@@ -103,8 +105,8 @@ def test_the_check_counts_bias_held_fixes_and_delay() -> None:
         _scenario({"sensors.noise_sigma_m": 0.01, "sensors.gnss_rate_hz": 10.0})
     with pytest.raises(ScenarioError, match="of delay and held fixes"):
         _scenario({"sensors.delay_s": 0.05})
-    # fixes every step of σ 0.03 m: 6 σ = 0.18 m fits the paper's μ∞ = 0.2 m
-    _scenario({"sensors.noise_sigma_m": 0.03})
+    # fixes every step of σ 0.02 m: 8 σ = 0.16 m fits the paper's μ∞ = 0.2 m
+    _scenario({"sensors.noise_sigma_m": 0.02})
 
 
 def test_the_covariance_update_lowers_the_variance_and_the_gains_sum_as_a_filter() -> None:

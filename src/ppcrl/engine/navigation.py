@@ -25,7 +25,7 @@ from ppcrl.scenario.schema import Scenario
 
 #: how many σ of the navigation error the funnel must leave room for
 #: (`python benchmarks/navigation/sigmas.py`, docs/navigation.md)
-NAV_SIGMAS = 6.0
+NAV_SIGMAS = 8.0
 AXES = ("x", "y", "z")
 
 
@@ -116,8 +116,16 @@ def check(sc: Scenario, mu0: np.ndarray, rho: float, speed: float, steps: int) -
     if least_inf <= small[ax]:
         field, fix = "funnel.mu_inf", f"widen it to μ∞ ≥ {_round_up(least_inf):g} m"
     else:
-        least0 = float((mu_inf + (room[:, ax] - mu_inf) / decay[:, 0]).max())
+        # μ∞ at least the room of the run's last tenth (where the filter has settled),
+        # then the least μ₀ over the samples that still want more
+        late = _round_up(float(room[(9 * steps) // 10 :, ax].max()))
+        wide = max(mu_inf, late)
+        over = room[:, ax] > wide
+        least0 = float((wide + (room[over, ax] - wide) / decay[over, 0]).max(initial=wide))
         field, fix = "funnel.mu0", f"widen μ₀ to ≥ {_round_up(least0):g} m"
+        if wide > mu_inf:
+            field = "funnel.mu_inf"
+            fix = f"widen it to μ∞ ≥ {wide:g} m and μ₀ ≥ {_round_up(least0):g} m"
     raise ScenarioError(
         field,
         f"the funnel on {AXES[ax]} is narrower than navigation allows: {what(k)}; it must "
