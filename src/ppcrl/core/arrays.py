@@ -29,6 +29,7 @@ class State(NamedTuple):
     PH: np.ndarray  # (N,) Ψ̂
     CMD: np.ndarray  # (3, N) last command (v*, ψ*, θ*)
     NAV: np.ndarray  # (NNAV, N) the sensor's drift, the last fix and the navigation filter
+    # (one dummy column in a batch without faults, where `measure` never runs)
     PKT: np.ndarray  # (7, N) last leader packet received and its time
     ALIVE: np.ndarray  # (N,) 1 flying, 0 lost, −1 non-finite
     MH: np.ndarray  # (Dm, 3, N) measurement history (sensor delay)

@@ -230,7 +230,10 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
     ne = sum(r.edges.shape[0] for r in runs)
     EDGE = padded_full((L.NEDGE, max(ne, 1)), 0.0)
     EDGEI = padded_full((L.NEDGEI, max(ne, 1)), -1, np.int64)
-    NAV = padded_full((L.NNAV, n), 0.0)
+    # the navigation state only where `measure` runs (batches with faults; one dummy
+    # column otherwise, so a fault-free agent carries none of it)
+    faulty = run_has_faults(first)
+    NAV = padded_full((L.NNAV, n if faulty else 1), 0.0)
     rps, rips, segs_all = [], [], []
     col = 0
     e0 = 0
@@ -239,9 +242,9 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
         _fill_agent_params(P[:, c0:c1], IP[:, c0:c1], r, j)
         e0 = _fill_edges(EDGE, EDGEI, IP[:, c0:c1], r, c0, e0)
         S[:, c0:c1] = r.init.T
-        NAV[L.NAV_COV : L.NAV_COV + 6, c0:c1] = np.array(navigation.covariance0(r.scenario))[
-            :, None
-        ]
+        if faulty:
+            cov0 = np.array(navigation.covariance0(r.scenario))
+            NAV[L.NAV_COV : L.NAV_COV + 6, c0:c1] = cov0[:, None]
         CA[:, :, c0:c1] = r.actor0.T[:, None, :]
         CC[:, :, c0:c1] = r.critic0.T[:, None, :]
         PH[c0:c1] = r.scenario.controller.psi_hat0
