@@ -32,6 +32,11 @@ UNITS: dict[str, str] = {
     "critic_norm": "1",
     "cost_V": "1",
     "actor_out_norm": "1",
+    # a 6-DOF plant's (`Result.plant_log`)
+    **dict.fromkeys(
+        ("roll", "pitch", "heading", "alpha", "beta", "elevator", "aileron", "rudder"), "rad"
+    ),
+    "throttle": "1 (0–1)",
 }
 
 
@@ -58,6 +63,10 @@ class Result:
     leader_log: np.ndarray | None
     dt: float
     log_every: int
+    #: what a 6-DOF plant logged at the same samples, name → (T, M): roll, pitch and
+    #: heading (rad), alpha, beta (rad), throttle (0–1), elevator, aileron, rudder (rad);
+    #: empty for the first-order model
+    plant_log: dict[str, np.ndarray] = field(default_factory=dict)
     _cache: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def __repr__(self) -> str:
@@ -188,6 +197,8 @@ class Result:
         }
         for j, name in enumerate(self.var_names):
             cols[name] = log[:, j, :].reshape(-1)
+        for name, arr in self.plant_log.items():
+            cols[name] = arr[keep].reshape(-1)
         for j, name in enumerate(LEADER_NAMES):
             cols[f"leader_{name}"] = np.repeat(leader_log[keep, j], m)
         return pd.DataFrame(cols)

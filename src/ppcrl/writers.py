@@ -86,6 +86,9 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
         roll[keep] = roll_from_turn(speed[keep], psi_dot)
     flying = np.isfinite(pos[..., 0])
     roll[flying & ~np.isfinite(roll)] = 0.0  # next to a loss the course rate is one-sided
+    if "roll" in res.plant_log:  # a 6-DOF plant: the aircraft's own attitude
+        for name, arr in (("roll", roll), ("pitch", theta), ("heading", psi)):
+            arr[:, 1:] = res.plant_log[name]
     objects = [
         AcmiObject(name="Virtual leader", color="Red", group="ppcrl", slot=0, callsign="Lead")
     ]

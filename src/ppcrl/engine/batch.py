@@ -73,21 +73,26 @@ def run_has_faults(r: Resolved) -> bool:
     return any(fault_signature(r))
 
 
+def fault_flags(batch: "Batch") -> dict[str, bool]:
+    """Which fault models are on in the batch's arrays, by name (`has_faults`)."""
+    P, IP, RP = batch.params.P, batch.params.IP, batch.params.RP
+    return {
+        "sensors": bool(IP[L.MEAS_ON].any()),
+        "link delay": bool(IP[L.LEAD_DELAY].any()),
+        "disturbance": bool(IP[L.DIST_ON].any()),
+        "extrapolation": bool(IP[L.EXTRAP].any()),
+        "packet loss": bool((P[L.LOSS_P] > 0.0).any()),
+        "gusts": bool((RP[L.GUST_A : L.GUST_A + 3] != 0.0).any()),
+        "turbulence": bool((RP[L.TURB_TAU] > 0.0).any()),
+        "neighbours": bool(IP[L.NBR].any()),
+    }
+
+
 def has_faults(batch: "Batch") -> bool:
     """Whether any sensor, link, disturbance or gust fault, or neighbour information, is on
     in the batch's arrays (the kernel variant with the fault pre-step is then needed: its
     packet is what the controller sees in place of the leader's true state)."""
-    P, IP, RP = batch.params.P, batch.params.IP, batch.params.RP
-    return bool(
-        IP[L.MEAS_ON].any()
-        or IP[L.LEAD_DELAY].any()
-        or IP[L.DIST_ON].any()
-        or IP[L.EXTRAP].any()
-        or (P[L.LOSS_P] > 0.0).any()
-        or (RP[L.GUST_A : L.GUST_A + 3] != 0.0).any()
-        or (RP[L.TURB_TAU] > 0.0).any()
-        or IP[L.NBR].any()
-    )
+    return any(fault_flags(batch).values())
 
 
 def structure_key(r: Resolved) -> tuple:
@@ -103,6 +108,7 @@ def structure_key(r: Resolved) -> tuple:
         r.centres.tobytes(),
         r.widths.tobytes(),
         r.kind == "literal",
+        r.scenario.plant.kind,
     )
 
 

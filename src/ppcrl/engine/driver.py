@@ -8,7 +8,7 @@ size, inside the kernel, every `separation_every` steps (`ppcrl.core.tile._near_
 import itertools
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +34,10 @@ class RawOutput:
     log: np.ndarray | None
     leader_log: np.ndarray | None
     wall_time_s: float
+    #: what a Python plant logged beside the controller's rows: name → (n_log, N), and its
+    #: events (batch column, time s, what); empty for the compiled first-order model
+    plant_log: dict[str, np.ndarray] = field(default_factory=dict)
+    plant_events: list[tuple[int, float, str]] = field(default_factory=list)
 
 
 def n_log_samples(steps: int, log_every: int) -> int:

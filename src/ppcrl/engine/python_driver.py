@@ -20,7 +20,7 @@ from ppcrl.core import layout as L
 from ppcrl.core.record import ACC as R_ACC
 from ppcrl.core.record import D0, ETA, NSTATE, PH, VC, rows
 from ppcrl.core.variants import tiles_for
-from ppcrl.engine.batch import Batch, has_faults
+from ppcrl.engine.batch import Batch, fault_flags
 from ppcrl.engine.driver import RawOutput, n_log_samples
 from ppcrl.errors import ScenarioError
 
@@ -69,17 +69,23 @@ class FirstOrderPlant:
 
 def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
     """Advance a freshly built batch over its horizon with `plant` (see module)."""
-    if has_faults(batch):
+    flags = fault_flags(batch)
+    if getattr(plant, "takes_wind", False):  # it makes its own gusts and turbulence
+        flags.pop("gusts")
+        flags.pop("turbulence")
+    on = [name for name, is_on in flags.items() if is_on]
+    if on:
         raise ScenarioError(
             "plant",
-            "a Python plant runs batches without sensor, link or gust faults or neighbour "
-            "information",
+            f"a Python plant runs batches without faults or neighbour information ({', '.join(on)} "
+            "on here)",
         )
     n, dt = batch.steps, batch.dt
     P, IP, RP, RIP, SEG, centres, widths, _, _ = batch.params
     if (RP[L.SAFE_ON] != 0.0).any():
         raise ScenarioError("safety.filter", "runs on the compiled driver only, for now")
-    if np.isfinite(RP[L.PLANT_ACC : L.PLANT_Q + 1]).any():
+    own_limits = getattr(plant, "honours_limits", False)
+    if not own_limits and np.isfinite(RP[L.PLANT_ACC : L.PLANT_Q + 1]).any():
         raise ScenarioError(
             "plant",
             "plant.* limits belong to the compiled first-order model; a Python plant "
@@ -102,6 +108,9 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
     sw.load_all(
         rec, N, all_agents, N, P, IP, RP, S, CA, CC, PH_, CMD, ACC, GUST, centres, widths, dt
     )
+    start = getattr(plant, "start", None)
+    if start is not None:  # a plant with its own state (JSBSim) takes the initial one
+        start(view[:NSTATE, all_agents], all_agents, dt)
     t0 = time.perf_counter()
     for k in range(n + 1):
         t = k * dt
@@ -119,6 +128,9 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
         sw.control_all(rec, N, agents, m, t, k, k > 0, k >= batch.steady_from, dt)
         if n_log and k % log_every == 0:
             sw.log_all(rec, N, agents, m, log, k // log_every)
+            record = getattr(plant, "record", None)
+            if record is not None:
+                record(k // log_every, n_log, N, agents)
         if k == n:
             break
         sw.learn_all(rec, N, agents, m, dt)
@@ -144,6 +156,8 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
         log=log if n_log else None,
         leader_log=llog if n_log else None,
         wall_time_s=wall,
+        plant_log=dict(getattr(plant, "log", {})) if n_log else {},
+        plant_events=list(getattr(plant, "event_list", [])),
     )
 
 

@@ -27,6 +27,11 @@ def _results(raw, wall_share: float) -> list[Result]:
         a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
         metrics = run_metrics(ACC[:, a : a + m], RACC[:, j], b.dt, b.steps, wall_share)
         metrics["funnel_rho"] = r.rho  # `funnel.rho`, or what "auto" picked
+        events = [(c - a, t, what) for c, t, what in raw.plant_events if a <= c < a + m]
+        if raw.plant_events or raw.plant_log:
+            metrics["plant_events"] = [
+                {"uav": c + 1, "t_s": t, "what": what} for c, t, what in events
+            ]
         log = raw.log[:, :, a : a + m] if raw.log is not None else None
         llog = raw.leader_log[:, :, j] if raw.leader_log is not None else None
         out.append(
@@ -37,6 +42,7 @@ def _results(raw, wall_share: float) -> list[Result]:
                 leader_log=llog,
                 dt=b.dt,
                 log_every=raw.log_every,
+                plant_log={k: v[:, a : a + m] for k, v in raw.plant_log.items()},
             )
         )
     return out
@@ -84,12 +90,17 @@ def simulate_runs(
         # then go the same way lane after lane (results do not depend on the order)
         idxs.sort(key=lambda i: fault_signature(resolved[i]))
         batch = build_batch([resolved[i] for i in idxs])
-        if plant is None:
+        own = plant
+        if own is None and resolved[idxs[0]].scenario.plant.kind == "jsbsim":
+            from ppcrl.plants.jsbsim_plant import JSBSimPlant
+
+            own = JSBSimPlant.for_batch(batch)
+        if own is None:
             raw = run_batch(batch, log_every=log_every, parallel=parallel, progress=progress)
         else:
             from ppcrl.engine.python_driver import run_python
 
-            raw = run_python(batch, plant, log_every=log_every)
+            raw = run_python(batch, own, log_every=log_every)
         for i, res in zip(idxs, _results(raw, raw.wall_time_s / len(idxs)), strict=True):
             results[i] = res
     return [r for r in results if r is not None]

@@ -256,6 +256,22 @@ class Controller(Strict):
 
 
 class Plant(Strict):
+    kind: Literal["first-order", "jsbsim"] = Field(
+        "first-order",
+        description="'first-order': the model (1)–(2) the controller is designed on (the "
+        "paper's); 'jsbsim': a 6-DOF aircraft per follower in JSBSim under an inner-loop "
+        "autopilot (docs/plants.md)",
+    )
+    aircraft: Text = Field(
+        "aerosonde",
+        description="with kind = 'jsbsim': the JSBSim aircraft, the package's Aerosonde "
+        "(Beard & McLain 2012) or any aircraft of the jsbsim wheel by name (J3Cub, c172p …)",
+    )
+    aircraft_root: Text | None = Field(
+        None,
+        description="a folder holding aircraft/NAME/NAME.xml, for an aircraft of your own "
+        "(default: the package's, then the wheel's)",
+    )
     accel_max: Limit = Field(
         Inf, description="|dv/dt| the aircraft can reach (m/s²; inf: none, the paper's)"
     )
