@@ -90,3 +90,41 @@ def test_an_unknown_aircraft_is_one_line_naming_the_field() -> None:
     sc = ppcrl.load_scenario("paper-6dof", {"plant.aircraft": "no-such-plane", "sim.duration": 1.0})
     with pytest.raises(ppcrl.ScenarioError, match=r"^plant\.aircraft: no aircraft 'no-such-plane'"):
         ppcrl.simulate(sc, log_every=0)
+
+
+SPEC = """
+name = "six-dof-tiny"
+scenario = "paper-6dof"
+controllers = ["ppc-rl", "no-ppc"]
+runs = 4
+seed = 3
+chunk_size = 2
+unset = ["followers.uavs.*.initial_error"]
+
+[set]
+"sim.duration" = 3.0
+"followers.initial_error_fraction" = 0.75
+"""
+
+
+def test_a_six_dof_campaign_runs_on_workers_and_does_not_depend_on_them(tmp_path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    from ppcrl.campaign import run_campaign
+
+    spec = tmp_path / "six.toml"
+    spec.write_text(SPEC)
+    one = run_campaign(str(spec), tmp_path / "one", workers=1)
+    run_campaign(str(spec), tmp_path / "two", workers=2)
+    a = pq.read_table(tmp_path / "one" / "results.parquet")
+    b = pq.read_table(tmp_path / "two" / "results.parquet")
+    assert a.equals(b)
+    df = a.to_pandas()
+    assert len(df) == 8 and (df.status == "ok").all()
+    assert one["failed_total"] == 0
+
+
+def test_a_wheel_aircraft_without_the_interface_is_refused_in_one_line() -> None:
+    sc = ppcrl.load_scenario("paper-6dof", {"plant.aircraft": "J3Cub", "sim.duration": 1.0})
+    with pytest.raises(ppcrl.ScenarioError, match=r"^plant\.aircraft: 'J3Cub' has no fcs/"):
+        ppcrl.simulate(sc, log_every=0)

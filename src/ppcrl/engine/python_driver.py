@@ -171,6 +171,15 @@ def _separation(view: np.ndarray, agents: np.ndarray, run_of: np.ndarray, RACC: 
             continue
         x, y, z = view[0, own], view[1, own], view[2, own]
         best2 = math.inf
+        if own.shape[0] <= 256:  # every pair at once: the same (dx² + dy²) + dz² per pair
+            iu = np.triu_indices(own.shape[0], 1)
+            dx = x[iu[0]] - x[iu[1]]
+            dy = y[iu[0]] - y[iu[1]]
+            dz = z[iu[0]] - z[iu[1]]
+            with np.errstate(over="ignore", invalid="ignore"):
+                best2 = float((dx * dx + dy * dy + dz * dz).min())
+            RACC[L.R_SEP_MIN, r] = min(RACC[L.R_SEP_MIN, r], math.sqrt(best2))
+            continue
         for a in range(own.shape[0] - 1):
             dx = x[a] - x[a + 1 :]
             dy = y[a] - y[a + 1 :]

@@ -24,25 +24,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppcrl.plants.units import G0
-
-
-def wrap(a: np.ndarray) -> np.ndarray:
-    """Angles (rad) wrapped to [−π, π), as `ppcrl.core.frame.wrap` does one at a time."""
-    return a - 2.0 * math.pi * np.floor((a + math.pi) / (2.0 * math.pi))
+from ppcrl.plants import kernels
 
 
 @dataclass(frozen=True)
 class Gains:
     """Gains of the Aerosonde's inner loop (SI, angles in rad)."""
 
-    eta: tuple[float, float, float] = (1.0, 1.0, 2.0)  # reference rates η_ap (1/s)
+    eta: tuple[float, float, float] = (2.0, 2.0, 3.0)  # reference rates η_ap (1/s)
     k_v: float = 0.05  # throttle per m/s
     k_vi: float = 0.02  # throttle per m
-    k_psi: float = 1.0  # course error → turn rate (1/s)
+    k_psi: float = 2.0  # course error → turn rate (1/s)
     k_phi: float = 1.0  # aileron per rad of bank
     k_p: float = 0.1  # aileron per rad/s of roll rate
-    k_gamma: float = 1.5  # pitch attitude per rad of flight-path error
+    k_gamma: float = 2.5  # pitch attitude per rad of flight-path error
     k_gamma_i: float = 0.5  # per rad·s
     k_theta: float = 2.0  # elevator per rad of pitch attitude
     k_q: float = 0.5  # elevator per rad/s of pitch rate
@@ -51,75 +46,63 @@ class Gains:
 
 
 class InnerLoop:
-    """The autopilot of m aircraft: `start` from their trim, then `surfaces` each step."""
+    """The autopilot of m aircraft: `start` from their trim, then `surfaces` each step
+    (compiled: `ppcrl.plants.kernels.autopilot`)."""
 
     def __init__(self, gains: Gains, bank_max: float) -> None:
         self.g = gains
         self.bank_max = bank_max
+        self._gains = (
+            *gains.eta,
+            gains.k_v,
+            gains.k_vi,
+            gains.k_psi,
+            gains.k_phi,
+            gains.k_p,
+            gains.k_gamma,
+            gains.k_gamma_i,
+            gains.k_theta,
+            gains.k_q,
+            gains.k_r,
+            gains.thrust_slope,
+        )
 
-    def start(
-        self,
-        v: np.ndarray,
-        psi: np.ndarray,
-        gamma: np.ndarray,
-        trim: dict[str, np.ndarray],
-    ) -> None:
-        """References at the aircraft's state, integrators empty; trim (m,) arrays
-        throttle, elevator, theta, gamma."""
-        self.v_ref, self.psi_ref, self.gamma_ref = v.copy(), psi.copy(), gamma.copy()
-        self.iv = np.zeros_like(v)
-        self.igamma = np.zeros_like(v)
-        self.trim = trim
+    def start(self, air: np.ndarray, trim: dict[str, np.ndarray]) -> None:
+        """References at the aircraft's air-relative (v, ψ, γ) (3, m), integrators empty;
+        trim (m,) arrays throttle, elevator, theta, gamma."""
+        self.ref = np.array(air, dtype=float)
+        self.integ = np.zeros((2, self.ref.shape[1]))
+        self.trim = np.vstack([trim["throttle"], trim["elevator"], trim["theta"], trim["gamma"]])
 
     def surfaces(
         self,
         col: np.ndarray,
         cmd: np.ndarray,
-        v: np.ndarray,
-        psi: np.ndarray,
-        gamma: np.ndarray,
+        air: np.ndarray,
         att: np.ndarray,
         rates: np.ndarray,
         dt: float,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Throttle, elevator, aileron, rudder (n,) for the next step of the aircraft
+    ) -> np.ndarray:
+        """(4, n) throttle, elevator, aileron, rudder for the next step of the aircraft
         `col` (n,) (indices into the arrays `start` took) from the command cmd (3, n) =
-        (v*, ψ*, θ*), their air-relative v, ψ, γ (n,), attitude att (3, n) = (φ, θ,
-        heading) and body rates (3, n) = (p, q, r) (rad, rad/s)."""
-        g = self.g
-        ev, ep, eg = g.eta
-        trim = {k: a[col] for k, a in self.trim.items()}
-        # reference models: the first-order holds the controller designed for
-        v_ref, psi_ref, gamma_ref = self.v_ref[col], self.psi_ref[col], self.gamma_ref[col]
-        dv = ev * (cmd[0] - v_ref)
-        dpsi = ep * wrap(cmd[1] - psi_ref)
-        dgam = eg * (cmd[2] - gamma_ref)
-        v_ref = v_ref + dt * dv
-        psi_ref = wrap(psi_ref + dt * dpsi)
-        gamma_ref = gamma_ref + dt * dgam
-        self.v_ref[col], self.psi_ref[col], self.gamma_ref[col] = v_ref, psi_ref, gamma_ref
-        # speed
-        e_v = v_ref - v
-        iv = np.clip(self.iv[col] + dt * e_v, -10.0, 10.0)
-        self.iv[col] = iv
-        thr = trim["throttle"] + g.k_v * e_v + g.k_vi * iv + dv / g.thrust_slope
-        thr = np.clip(thr, 0.0, 1.0)
-        # course: coordinated bank-to-turn
-        turn = dpsi + g.k_psi * wrap(psi_ref - psi)
-        phi_c = np.clip(np.arctan(v * turn / G0), -self.bank_max, self.bank_max)
-        phi, theta = att[0], att[1]
-        p, q, r = rates
-        ail = g.k_phi * (phi_c - phi) - g.k_p * p
-        # flight-path angle through pitch attitude
-        e_g = gamma_ref - gamma
-        ig = np.clip(self.igamma[col] + dt * e_g, -0.5, 0.5)
-        self.igamma[col] = ig
-        theta_c = trim["theta"] + (gamma_ref - trim["gamma"]) + g.k_gamma * e_g + g.k_gamma_i * ig
-        elev = trim["elevator"] - g.k_theta * (theta_c - theta) + g.k_q * q
-        # yaw damper against what a coordinated turn does not need
-        r_turn = G0 * np.tan(phi) * np.cos(theta) / np.maximum(v, 1.0)
-        rud = g.k_r * (r - r_turn)
-        return thr, elev, ail, rud
+        (v*, ψ*, θ*), their air-relative (v, ψ, γ) air (3, n), attitude att (3, n) = (φ,
+        θ, heading) and body rates (3, n) = (p, q, r) (rad, rad/s)."""
+        out = np.empty((4, col.shape[0]))
+        kernels.autopilot(
+            col,
+            cmd,
+            air,
+            att,
+            rates,
+            dt,
+            self.ref,
+            self.integ,
+            self.trim,
+            self._gains,
+            self.bank_max,
+            out,
+        )
+        return out
 
 
 def bank_limit(deg: float) -> float:

@@ -25,7 +25,8 @@ import numpy as np
 from ppcrl.core import layout as L
 from ppcrl.core.rng import normal
 from ppcrl.errors import ScenarioError
-from ppcrl.plants.autopilot import Gains, InnerLoop, bank_limit, wrap
+from ppcrl.plants import kernels
+from ppcrl.plants.autopilot import Gains, InnerLoop, bank_limit
 from ppcrl.plants.units import FT
 
 #: the package's own aircraft folder (aircraft/NAME/NAME.xml): the Aerosonde
@@ -54,6 +55,19 @@ READ = (
     "fcs/rudder-pos-rad",
 )
 IDX = {name.split("/")[1]: j for j, name in enumerate(READ)}
+#: the rows `kernels.controller_state` reads
+STATE_ROWS = tuple(
+    IDX[n]
+    for n in (
+        "lat-geod-deg",
+        "long-gc-deg",
+        "h-sl-meters",
+        "vt-fps",
+        "v-north-fps",
+        "v-east-fps",
+        "v-down-fps",
+    )
+)
 WRITE = ("fcs/throttle-cmd", "fcs/elevator-cmd-rad", "fcs/aileron-cmd-rad", "fcs/rudder-cmd-rad")
 WIND = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps", "atmosphere/wind-down-fps")
 
@@ -76,6 +90,15 @@ def new_fdm(aircraft: str, root: Path | None, dt: float):
             fdm.set_debug_level(0)
             if not fdm.load_model(aircraft):
                 raise ScenarioError("plant.aircraft", f"JSBSim could not load '{aircraft}'")
+            pm = fdm.get_property_manager()
+            missing = [p for p in WRITE if not pm.hasNode(p)]
+            if missing:
+                raise ScenarioError(
+                    "plant.aircraft",
+                    f"'{aircraft}' has no {', '.join(missing)}: the autopilot drives that "
+                    "command interface (the Aerosonde's, docs/plants.md); an aircraft of "
+                    "the jsbsim wheel needs its own interface and gains, not written yet",
+                )
             fdm.set_dt(dt)
             return fdm
     where = ", ".join(str(r) for r in roots)
@@ -159,6 +182,10 @@ class RunWind:
     RIP (NRI, R): the batch's run rows; run_of (N,) each batch column's run."""
 
     def __init__(self, RP: np.ndarray, RIP: np.ndarray, run_of: np.ndarray) -> None:
+        #: whether the wind changes over time (a gust or turbulence in some run)
+        self.varies = bool(
+            (RP[L.GUST_A : L.GUST_A + 3] != 0.0).any() or (RP[L.TURB_TAU] > 0.0).any()
+        )
         self.RP, self.RIP, self.run_of = RP, RIP, run_of
         self.gust = np.zeros((3, RP.shape[1]))
 
@@ -294,12 +321,6 @@ class JSBSimPlant:
 
         return pymap3d.enu2geodetic(y, x, z, self.lat0, self.lon0, 0.0)
 
-    def _local(self, lat, lon, h):
-        import pymap3d
-
-        e, n, u = pymap3d.geodetic2enu(lat, lon, h, self.lat0, self.lon0, 0.0)
-        return n, e, u
-
     def start(self, state: np.ndarray, agents: np.ndarray, dt: float) -> None:
         """Trim and start an aircraft at each column of state (6, m), for batch columns
         `agents` (m,) and steps of dt (s)."""
@@ -326,8 +347,8 @@ class JSBSimPlant:
             for k, val in tr.items():
                 trims[k][a] = val
         self.last = self._read()
-        v, psi, gam = self._air(self.last)
-        self.loop.start(v, psi, gam, trims)
+        self.last_air = self.state(self.last, np.arange(m))[3:6]
+        self.loop.start(self.last_air, trims)
 
     def _wind_at(self, k: int, agents: np.ndarray) -> np.ndarray:
         if self.air is not None:
@@ -341,23 +362,33 @@ class JSBSimPlant:
     def _read(self) -> np.ndarray:
         return np.array([[n.get_double_value() for n in r] for r in self.reads]).T
 
-    def _air(self, s: np.ndarray, col: np.ndarray | None = None):
-        """Air-relative v, course and flight-path angle (m,) from a reading."""
-        vt = s[IDX["vt-fps"]] * FT
-        w = self.wind[:, col] if col is not None else self.wind
-        vn = s[IDX["v-north-fps"]] * FT - w[0]
-        ve = s[IDX["v-east-fps"]] * FT - w[1]
-        vu = -s[IDX["v-down-fps"]] * FT - w[2]
-        with np.errstate(invalid="ignore"):
-            gam = np.arcsin(np.clip(vu / np.maximum(vt, 1e-9), -1.0, 1.0))
-        gam = np.where(np.isfinite(vt), gam, np.nan)
-        return vt, np.arctan2(ve, vn), gam
+    def state(self, s: np.ndarray, col: np.ndarray) -> np.ndarray:
+        """(6, n) the controller's state from a reading s (len(READ), n) of the aircraft
+        `col` (n,): north, east, up from `origin` (WGS84, the origin's frame from
+        pymap3d), air-relative v, ψ, γ (`kernels.controller_state`)."""
+        if not hasattr(self, "_o"):
+            import pymap3d
 
-    def state(self, s: np.ndarray, col: np.ndarray | None = None) -> np.ndarray:
-        """(6, n) the controller's state from a reading of the aircraft `col` (all: None)."""
-        x, y, z = self._local(s[IDX["lat-geod-deg"]], s[IDX["long-gc-deg"]], s[IDX["h-sl-meters"]])
-        v, psi, gam = self._air(s, col)
-        return np.vstack([x, y, z, v, psi, gam])
+            self._o = np.array(pymap3d.geodetic2ecef(self.lat0, self.lon0, 0.0))
+            la, lo = math.radians(self.lat0), math.radians(self.lon0)
+            self._rot = np.array(
+                [
+                    [-math.sin(lo), math.cos(lo), 0.0],
+                    [-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo), math.cos(la)],
+                    [math.cos(la) * math.cos(lo), math.cos(la) * math.sin(lo), math.sin(la)],
+                ]
+            )
+        out = np.empty((6, s.shape[1]))
+        kernels.controller_state(
+            np.ascontiguousarray(s),
+            self.wind,
+            col.astype(np.int64),
+            self._o,
+            self._rot,
+            STATE_ROWS,
+            out,
+        )
+        return out
 
     def step(
         self,
@@ -374,11 +405,12 @@ class JSBSimPlant:
             raise RuntimeError("the plant did not start")
         col = np.searchsorted(self.agents, agents)
         s = self.last[:, col]
-        v, psi, gam = self._air(s, col)
         att = s[[IDX["phi-rad"], IDX["theta-rad"], IDX["psi-rad"]]]
         rates = s[[IDX["p-rad_sec"], IDX["q-rad_sec"], IDX["r-rad_sec"]]]
-        thr, elev, ail, rud = self.loop.surfaces(col, command, v, psi, gam, att, rates, dt)
-        air = self.air
+        thr, elev, ail, rud = self.loop.surfaces(
+            col, np.ascontiguousarray(command), self.last_air[:, col], att, rates, dt
+        )
+        air = self.air if self.air is not None and self.air.varies else None
         gusty = air is not None
         if air is not None:
             self.wind[:, col] = air.at(self.k, dt, agents)
@@ -401,6 +433,7 @@ class JSBSimPlant:
         new = np.array([[n.get_double_value() for n in self.reads[a]] for a in col]).T
         self.last[:, col] = new
         out = self.state(new, col)
+        self.last_air[:, col] = out[3:6]
         for j, a in enumerate(col):
             if a in self.done:
                 continue
@@ -418,4 +451,4 @@ class JSBSimPlant:
         return out
 
 
-__all__ = ["AIRCRAFT_ROOT", "JSBSimPlant", "new_fdm", "trim", "wrap"]
+__all__ = ["AIRCRAFT_ROOT", "JSBSimPlant", "new_fdm", "trim"]
