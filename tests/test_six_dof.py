@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import ppcrl
+import ppcrl.plants.jsbsim_plant
 from ppcrl.acmi import read_acmi
 from ppcrl.plants import steps
 from ppcrl.plants.jsbsim_plant import JSBSimPlant, trim
@@ -24,6 +25,7 @@ def test_the_aerosonde_trims_at_cruise_and_refuses_a_speed_it_cannot_hold() -> N
         trim("aerosonde", None, 8.0, 0.0, 500)  # below its stall speed
 
 
+@pytest.mark.parametrize("aircraft", ["aerosonde", "J3Cub"])
 @pytest.mark.parametrize(
     ("channel", "size"),
     [
@@ -36,9 +38,9 @@ def test_the_aerosonde_trims_at_cruise_and_refuses_a_speed_it_cannot_hold() -> N
     ],
 )
 def test_the_autopilot_steps_settle_without_overshoot_above_ten_percent(
-    channel: str, size: float
+    aircraft: str, channel: str, size: float
 ) -> None:
-    t, x, x0 = steps.response(channel, size)
+    t, x, x0 = steps.response(channel, size, aircraft=aircraft)
     assert steps.overshoot(x, x0, size) <= 0.10
     late = t >= t[-1] - 2.0
     assert np.abs(x[late] - (x0 + size)).max() <= 0.05 * abs(size)  # settled
@@ -124,7 +126,34 @@ def test_a_six_dof_campaign_runs_on_workers_and_does_not_depend_on_them(tmp_path
     assert one["failed_total"] == 0
 
 
-def test_a_wheel_aircraft_without_the_interface_is_refused_in_one_line() -> None:
-    sc = ppcrl.load_scenario("paper-6dof", {"plant.aircraft": "J3Cub", "sim.duration": 1.0})
-    with pytest.raises(ppcrl.ScenarioError, match=r"^plant\.aircraft: 'J3Cub' has no fcs/"):
+def test_a_wheel_aircraft_flies_the_formation_by_name() -> None:
+    # J3Cub (439 kg, 10.7 m span) through the wheel's interface: JSBSim's own trim, its
+    # engine, normalized commands; its slow speed authority given to the law
+    sets = {
+        "plant.aircraft": "J3Cub",
+        "plant.accel_max": 0.5,
+        "autopilot.eta": [0.4, 0.6, 1.46],
+        "sim.duration": 30.0,
+        "followers.pattern": {"kind": "vee", "count": 4, "spacing": 40.0},
+        "followers.initial_error_fraction": 0.5,
+        "funnel.mu_inf": 2.0,
+        "funnel.rho": "auto",
+    }
+    sc = ppcrl.load_scenario("paper-6dof", sets, unset=["followers.uavs"])
+    res = ppcrl.simulate(sc, log_every=10)
+    m = res.metrics
+    assert m["funnel_violations"] == 0 and not m["diverged"] and m["plant_events"] == []
+    df = res.to_pandas()
+    assert df.throttle.between(0.0, 1.0).all() and df.throttle.std() > 0.01
+
+
+def test_an_aircraft_without_either_interface_is_refused_in_one_line(tmp_path: Path) -> None:
+    folder = tmp_path / "aircraft" / "glider"
+    folder.mkdir(parents=True)
+    src = Path(ppcrl.plants.jsbsim_plant.AIRCRAFT_ROOT) / "aircraft" / "aerosonde"
+    text = (src / "aerosonde.xml").read_text().replace("fcs/rudder-cmd-rad", "fcs/yaw-cmd-rad")
+    (folder / "glider.xml").write_text(text)
+    sets = {"plant.aircraft": "glider", "plant.aircraft_root": str(tmp_path), "sim.duration": 1.0}
+    sc = ppcrl.load_scenario("paper-6dof", sets)
+    with pytest.raises(ppcrl.ScenarioError, match=r"^plant\.aircraft: 'glider' has no fcs/rudder"):
         ppcrl.simulate(sc, log_every=0)

@@ -4,7 +4,8 @@ The controller's model (eqs. 1–2) is a first-order hold of airspeed v, air cou
 flight-path angle θ. The autopilot makes the aircraft follow that model: each channel has a
 reference x_ref, ẋ_ref = η_ap (x* − x_ref), and feeds back the aircraft's x against it:
 
-- speed by throttle: δt = δt₀ + k_v (v_ref − v) + k_vi ∫(v_ref − v) + a_ref m / (∂T/∂δt);
+- speed by throttle: δt = δt₀ + k_v (v_ref − v) + k_vi ∫(v_ref − v) + a_ref m / (∂T/∂δt),
+  the integral held while the throttle is saturated in the error's direction;
 - course by a coordinated bank-to-turn loop: φ_c = atan(v (ψ̇_ref + k_ψ (ψ_ref − ψ)) / g)
   within ± `bank_max`, then aileron on bank with roll-rate damping,
   δa = k_φ (φ_c − φ) − k_p p (positive δa rolls right);

@@ -26,6 +26,7 @@ from ppcrl.core import layout as L
 from ppcrl.core.rng import normal
 from ppcrl.errors import ScenarioError
 from ppcrl.plants import kernels
+from ppcrl.plants.aircraft import AEROSONDE, WHEEL, Interface
 from ppcrl.plants.autopilot import Gains, InnerLoop, bank_limit
 from ppcrl.plants.units import FT
 
@@ -49,12 +50,11 @@ READ = (
     "velocities/r-rad_sec",
     "aero/alpha-rad",
     "aero/beta-rad",
-    "fcs/throttle-pos",
-    "fcs/elevator-pos-rad",
-    "fcs/aileron-pos-rad",
-    "fcs/rudder-pos-rad",
 )
+#: the surface positions each interface reports, read after READ under these names
+SURFACES = ("throttle-pos", "elevator-pos-rad", "aileron-pos-rad", "rudder-pos-rad")
 IDX = {name.split("/")[1]: j for j, name in enumerate(READ)}
+IDX.update({name: len(READ) + j for j, name in enumerate(SURFACES)})
 #: the rows `kernels.controller_state` reads
 STATE_ROWS = tuple(
     IDX[n]
@@ -68,7 +68,6 @@ STATE_ROWS = tuple(
         "v-down-fps",
     )
 )
-WRITE = ("fcs/throttle-cmd", "fcs/elevator-cmd-rad", "fcs/aileron-cmd-rad", "fcs/rudder-cmd-rad")
 WIND = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps", "atmosphere/wind-down-fps")
 
 
@@ -91,18 +90,50 @@ def new_fdm(aircraft: str, root: Path | None, dt: float):
             if not fdm.load_model(aircraft):
                 raise ScenarioError("plant.aircraft", f"JSBSim could not load '{aircraft}'")
             pm = fdm.get_property_manager()
-            missing = [p for p in WRITE if not pm.hasNode(p)]
+            iface = interface_of(fdm)
+            missing = [p for p in iface.commands + iface.positions if not pm.hasNode(p)]
             if missing:
                 raise ScenarioError(
                     "plant.aircraft",
-                    f"'{aircraft}' has no {', '.join(missing)}: the autopilot drives that "
-                    "command interface (the Aerosonde's, docs/plants.md); an aircraft of "
-                    "the jsbsim wheel needs its own interface and gains, not written yet",
+                    f"'{aircraft}' has no {', '.join(missing)}: the autopilot drives either "
+                    "the Aerosonde's command interface or the jsbsim wheel's "
+                    "(docs/plants.md)",
                 )
             fdm.set_dt(dt)
             return fdm
     where = ", ".join(str(r) for r in roots)
     raise ScenarioError("plant.aircraft", f"no aircraft '{aircraft}' in {where}")
+
+
+def interface_of(fdm) -> Interface:
+    """The Aerosonde's interface if the loaded model has its commands, else the wheel's."""
+    pm = fdm.get_property_manager()
+    return AEROSONDE if pm.hasNode(AEROSONDE.commands[0]) else WHEEL
+
+
+def trim_in_place(fdm, v: float, gamma: float) -> dict[str, float]:
+    """Trim a wheel aircraft with JSBSim's own full trim after its initial conditions
+    (engines started, mixture full): the same fields as `trim`. ScenarioError when it
+    fails."""
+    fdm["propulsion/set-running"] = -1
+    pm = fdm.get_property_manager()
+    if pm.hasNode("fcs/mixture-cmd-norm"):
+        fdm["fcs/mixture-cmd-norm"] = 1.0
+    try:
+        fdm["simulation/do_simple_trim"] = 1
+    except Exception as err:  # JSBSim raises its own TrimFailureException
+        raise ScenarioError(
+            "followers.speed",
+            f"JSBSim could not trim the aircraft at {v:g} m/s on a {math.degrees(gamma):g}° "
+            f"path ({str(err).splitlines()[0] if str(err) else type(err).__name__})",
+        ) from None
+    return {
+        "alpha": fdm["aero/alpha-rad"],
+        "elevator": 0.0,  # JSBSim's trim holds it in fcs/pitch-trim-cmd-norm
+        "throttle": fdm["fcs/throttle-cmd-norm"],
+        "theta": fdm["attitude/theta-rad"],
+        "gamma": gamma,
+    }
 
 
 def _set_ic(fdm, lat, lon, h, v, psi, gamma, alpha) -> None:
@@ -250,6 +281,7 @@ class JSBSimPlant:
         self.air = wind if isinstance(wind, RunWind) else None
         self.steady = np.asarray(wind if self.air is None else (0, 0, 0), dtype=float)
         self.stall_alpha = stall_alpha
+        self.own_gains = gains
         self.loop = InnerLoop(gains or Gains(), bank_max)
         self.events = Events()
         self.fdms: list = []
@@ -331,19 +363,32 @@ class JSBSimPlant:
         trims = {k: np.empty(m) for k in ("alpha", "elevator", "throttle", "theta", "gamma")}
         for a in range(m):
             v, psi, gam = float(state[3, a]), float(state[4, a]), float(state[5, a])
-            tr = trim(self.aircraft, self.root, round(v, 3), round(gam, 4), round(float(h[a])))
             fdm = new_fdm(self.aircraft, self.root, dt)
-            _set_ic(fdm, float(lat[a]), float(lon[a]), float(h[a]), v, psi, gam, tr["alpha"])
+            iface = interface_of(fdm)
+            if iface.trim == "newton":
+                hh = round(float(h[a]))
+                tr = trim(self.aircraft, self.root, round(v, 3), round(gam, 4), hh)
+                alpha0 = tr["alpha"]
+            else:
+                alpha0 = 0.0
+            _set_ic(fdm, float(lat[a]), float(lon[a]), float(h[a]), v, psi, gam, alpha0)
             for name, w in zip(WIND, self._wind_ned(a), strict=True):
                 fdm[name] = w
-            fdm["fcs/elevator-cmd-rad"] = tr["elevator"]
-            fdm["fcs/throttle-cmd"] = tr["throttle"]
+            if iface.trim == "newton":
+                fdm[iface.commands[1]] = tr["elevator"]
+                fdm[iface.commands[0]] = tr["throttle"]
             if not fdm.run_ic():
                 raise ScenarioError("plant", f"JSBSim refused the initial state of UAV {a + 1}")
+            if iface.trim == "jsbsim":
+                tr = trim_in_place(fdm, v, gam)
             pm = fdm.get_property_manager()
             self.fdms.append(fdm)
-            self.reads.append([pm.get_node(p) for p in READ])
-            self.writes.append([pm.get_node(p) for p in WRITE + WIND])
+            self.reads.append([pm.get_node(p) for p in READ + iface.positions])
+            self.writes.append([pm.get_node(p) for p in iface.commands + WIND])
+            if a == 0:
+                self.stall_alpha = iface.stall_alpha
+                if self.own_gains is None:
+                    self.loop = InnerLoop(iface.gains, self.loop.bank_max)
             for k, val in tr.items():
                 trims[k][a] = val
         self.last = self._read()

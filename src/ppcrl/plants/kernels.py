@@ -73,8 +73,11 @@ def autopilot(cols, cmd, air, att, rates, dt, ref, integ, trim, gains, bank_max,
         ref[1, c] = wrap(ref[1, c] + dt * dpsi)
         ref[2, c] += dt * dgam
         e_v = ref[0, c] - v
-        integ[0, c] = min(10.0, max(-10.0, integ[0, c] + dt * e_v))
+        held = integ[0, c]
+        integ[0, c] = min(10.0, max(-10.0, held + dt * e_v))
         thr = trim[0, c] + k_v * e_v + k_vi * integ[0, c] + dv / slope
+        if (thr > 1.0 and e_v > 0.0) or (thr < 0.0 and e_v < 0.0):
+            integ[0, c] = held  # anti-windup: no integrating into a saturated throttle
         out[0, j] = min(1.0, max(0.0, thr))
         turn = dpsi + k_psi * wrap(ref[1, c] - psi)
         phi_c = min(bank_max, max(-bank_max, math.atan(v * turn / 9.80665)))
