@@ -12,6 +12,7 @@ to the plant.
 
 import math
 import time
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -161,6 +162,15 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
     )
 
 
+@lru_cache(maxsize=64)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (i, j), i < j, pairs of n agents (read-only)."""
+    i, j = np.triu_indices(n, 1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
+
+
 def _separation(view: np.ndarray, agents: np.ndarray, run_of: np.ndarray, RACC: np.ndarray) -> None:
     """Each run's least distance between two of its flying agents (min of squared
     distances, one square root: the compiled driver's bits)."""
@@ -172,7 +182,7 @@ def _separation(view: np.ndarray, agents: np.ndarray, run_of: np.ndarray, RACC: 
         x, y, z = view[0, own], view[1, own], view[2, own]
         best2 = math.inf
         if own.shape[0] <= 256:  # every pair at once: the same (dx² + dy²) + dz² per pair
-            iu = np.triu_indices(own.shape[0], 1)
+            iu = _pairs(own.shape[0])
             dx = x[iu[0]] - x[iu[1]]
             dy = y[iu[0]] - y[iu[1]]
             dz = z[iu[0]] - z[iu[1]]

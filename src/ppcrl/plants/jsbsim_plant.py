@@ -479,18 +479,22 @@ class JSBSimPlant:
         self.last[:, col] = new
         out = self.state(new, col)
         self.last_air[:, col] = out[3:6]
-        for j, a in enumerate(col):
+        finite = np.isfinite(out).all(axis=0) & np.isfinite(new).all(axis=0)
+        grounded = new[IDX["h-agl-ft"]] <= 0.0
+        stalled = np.abs(new[IDX["alpha-rad"]]) > self.stall_alpha
+        for j in np.flatnonzero(~finite | grounded | stalled):
+            a = int(col[j])
             if a in self.done:
                 continue
-            if not np.isfinite(out[:, j]).all() or not np.isfinite(new[:, j]).all():
+            if not finite[j]:
                 self.events.add(int(agents[j]), t, "non-finite state")
                 self.done.add(a)
                 out[:, j] = np.nan
-            elif new[IDX["h-agl-ft"], j] <= 0.0:
+            elif grounded[j]:
                 self.events.add(int(agents[j]), t, "ground contact")
                 self.done.add(a)
                 out[:, j] = np.nan
-            elif abs(new[IDX["alpha-rad"], j]) > self.stall_alpha and a not in self.stalled:
+            elif a not in self.stalled:  # past the stall angle
                 self.events.add(int(agents[j]), t, "stall")
                 self.stalled.add(a)
         return out
