@@ -482,8 +482,8 @@ class JSBSimPlant:
         finite = np.isfinite(out).all(axis=0) & np.isfinite(new).all(axis=0)
         grounded = new[IDX["h-agl-ft"]] <= 0.0
         stalled = np.abs(new[IDX["alpha-rad"]]) > self.stall_alpha
-        for j in np.flatnonzero(~finite | grounded | stalled):
-            a = int(col[j])
+        for jj in np.flatnonzero(~finite | grounded | stalled):
+            j, a = int(jj), int(col[jj])
             if a in self.done:
                 continue
             if not finite[j]:
