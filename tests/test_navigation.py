@@ -117,3 +117,31 @@ def test_the_covariance_update_lowers_the_variance_and_the_gains_sum_as_a_filter
     assert upd[0] < pred[0] and 0.0 < gains[0] < 1.0
     # equal prior and fix variance: the gain on the position is about one half
     assert gains[0] == pytest.approx(pred[0] / (pred[0] + 0.25))
+
+
+def test_a_converged_start_begins_at_the_steady_error_and_a_cold_one_at_the_fix() -> None:
+    def start_error(start: str) -> float:
+        over = _wide({**GNSS, "navigation.estimator": "kalman", "navigation.start": start})
+        over["sim.duration"] = 1.0
+        scs = [_scenario({**over, "sim.seed": k}) for k in range(8)]
+        eps = []
+        for res in ppcrl.simulate_runs(scs, log_every=1):
+            names = list(res.var_names)
+            for ax in "xyz":
+                w, z, e = (res.log[0, names.index(f"{q}_{ax}"), :] for q in ("omega", "zeta", "e"))
+                eps.append(z * np.tanh(e / 2.0) - w)
+        return float(np.sqrt(np.mean(np.concatenate(eps) ** 2)))
+
+    steady = navigation.error_sigma(
+        _scenario(_wide({**GNSS, "navigation.estimator": "kalman"})), 10
+    )[0]
+    warm, cold = start_error("converged"), start_error("first-fix")
+    assert 0.5 * steady < warm < 1.6 * steady  # about the filter's steady σ (0.26 m)
+    assert 0.35 < cold < 0.7  # the fix's own σ of 0.5 m
+    # and the check knows which: σ 2 m fixes fit a 6 m start converged, not cold
+    over = {"sensors.noise_sigma_m": 2.0, "sensors.gnss_rate_hz": 10.0}
+    over |= {"navigation.estimator": "kalman", "funnel.mu_inf": 5.9, "funnel.mu0": 6.0}
+    over["safety.min_separation_m"] = 0.0
+    _scenario(over)
+    with pytest.raises(ScenarioError, match="μ₀"):
+        _scenario({**over, "navigation.start": "first-fix"})

@@ -95,6 +95,7 @@ LEAD_DELAY = _i("lead_delay")  # leader-state communication delay (steps)
 DIST_ON = _i("dist_on")  # 1 if l(t) is not identically zero
 MEAS_ON = _i("meas_on")  # 1 if any measurement fault is active
 NAV_KF = _i("nav_kalman")  # 1: the controller's position is the Kalman filter's
+NAV_WARM = _i("nav_warm")  # 1: the filter starts converged (`navigation.start`)
 GNSS_EVERY = _i("gnss_every")  # steps between position fixes (1: every step)
 EXTRAP = _i("extrapolate")  # 1: extrapolate a held leader packet by its velocity
 #: 1: the packet is formed from the neighbours' states over the communication graph

@@ -54,18 +54,26 @@ def covariance_step(c, dt, qw, a, qd, fix, r, tau):
 
 
 @jit_internal
-def estimate(NAV, i, k, dt, fix, z, u, r, qw, sd, tau_d, tau):
+def estimate(NAV, i, k, dt, fix, z, u, r, qw, sd, tau_d, tau, warm, truth, wtrue):
     """Agent i's filter at sample k: predict from k − 1 (k > 0) with the air velocities
     u_prev (NAV_U) and u (3-tuple, m/s), update with the fix z (3-tuple, m) when `fix`;
-    returns the position estimate (3-tuple, m). At k = 0 the estimate starts at the fix
-    (the covariance at what `ppcrl.engine.batch` set: σ² + σ_d², −σ_d², wind_prior²)."""
+    returns the position estimate (3-tuple, m). At k = 0 it starts either at the fix
+    (`warm` false: the covariance `ppcrl.engine.batch` set is σ² + σ_d², −σ_d²,
+    wind_prior²) or converged (`warm`: the true position `truth`, velocity disturbance
+    `wtrue` and drift, each plus the error `ppcrl.engine.setup` drew from the steady
+    covariance, which the batch set; the draws wait in NAV_POS, NAV_WIND, NAV_BIAS)."""
     if k == 0:
         for ax in range(3):
-            NAV[L.NAV_POS + ax, i] = z[ax]
-            NAV[L.NAV_WIND + ax, i] = 0.0
-            NAV[L.NAV_BIAS + ax, i] = 0.0
+            if warm:
+                NAV[L.NAV_POS + ax, i] = truth[ax] + NAV[L.NAV_POS + ax, i]
+                NAV[L.NAV_WIND + ax, i] = wtrue[ax] + NAV[L.NAV_WIND + ax, i]
+                NAV[L.NAV_BIAS + ax, i] = NAV[L.NAV_DRIFT + ax, i] + NAV[L.NAV_BIAS + ax, i]
+            else:
+                NAV[L.NAV_POS + ax, i] = z[ax]
+                NAV[L.NAV_WIND + ax, i] = 0.0
+                NAV[L.NAV_BIAS + ax, i] = 0.0
             NAV[L.NAV_U + ax, i] = u[ax]
-        return z
+        return (NAV[L.NAV_POS, i], NAV[L.NAV_POS + 1, i], NAV[L.NAV_POS + 2, i])
     a = 1.0
     qd = 0.0
     if sd > 0.0:
@@ -113,3 +121,28 @@ def position_sigma(c, dt, qw, sd, tau_d, every, r, tau, steps, out):
     for k in range(1, steps + 1):
         c, _ = covariance_step(c, dt, qw, a, qd, every <= 1 or k % every == 0, r, tau)
         out[k] = c[0] ** 0.5
+
+
+@jit
+def steady_covariance(c, dt, qw, sd, tau_d, every, r, tau, out):
+    """out (6,) the covariance right after a fix once the recursion has settled (from c,
+    at most 10⁶ steps, until a fix changes no entry by more than 1e-14 relative)."""
+    a = 1.0
+    qd = 0.0
+    if sd > 0.0:
+        a = exp(-dt / tau_d)
+        qd = sd * sd * (1.0 - a * a)
+    prev = c
+    for k in range(1, 1000001):
+        fix = every <= 1 or k % every == 0
+        c, _ = covariance_step(c, dt, qw, a, qd, fix, r, tau)
+        if fix:
+            done = True
+            for j in range(6):
+                if abs(c[j] - prev[j]) > 1e-14 * (abs(c[j]) + 1e-300):
+                    done = False
+            prev = c
+            if done:
+                break
+    for j in range(6):
+        out[j] = c[j]

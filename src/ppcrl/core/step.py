@@ -219,6 +219,16 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, NAV, MH, LH, RW):
     buf[p + (LEAD + 3) * s] = l3
     buf[p + (LEAD + 4) * s] = l4
     buf[p + (LEAD + 5) * s] = l5
+    # disturbance: the run's wind plus this follower's l(t) (first: the filter's converged
+    # start takes it at k = 0)
+    for c in range(9):
+        buf[p + (D0 + c) * s] = RW[c, r]
+    if IP[L.DIST_ON, i] == 1:
+        for h in range(3):
+            q0, q1, q2 = additive(P, i, t + 0.5 * dt * h)
+            buf[p + (D0 + 3 * h) * s] += q0
+            buf[p + (D0 + 3 * h + 1) * s] += q1
+            buf[p + (D0 + 3 * h + 2) * s] += q2
     # measurement of own position
     mx = buf[p + X * s]
     my = buf[p + Y * s]
@@ -268,6 +278,9 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, NAV, MH, LH, RW):
                 P[L.DRIFT_SD, i],
                 P[L.DRIFT_TAU, i],
                 dm * dt,
+                IP[L.NAV_WARM, i] == 1,
+                (buf[p + X * s], buf[p + Y * s], buf[p + Z * s]),
+                (buf[p + D0 * s], buf[p + (D0 + 1) * s], buf[p + (D0 + 2) * s]),
             )
         elif every > 1:  # the last fix, held
             if fix:
@@ -280,15 +293,6 @@ def measure(buf, p, s, i, r, k, t, dt, P, IP, PKT, NAV, MH, LH, RW):
     buf[p + MEAS * s] = mx
     buf[p + (MEAS + 1) * s] = my
     buf[p + (MEAS + 2) * s] = mz
-    # disturbance: the run's wind plus this follower's l(t)
-    for c in range(9):
-        buf[p + (D0 + c) * s] = RW[c, r]
-    if IP[L.DIST_ON, i] == 1:
-        for h in range(3):
-            q0, q1, q2 = additive(P, i, t + 0.5 * dt * h)
-            buf[p + (D0 + 3 * h) * s] += q0
-            buf[p + (D0 + 3 * h + 1) * s] += q1
-            buf[p + (D0 + 3 * h + 2) * s] += q2
 
 
 @jit_internal

@@ -154,6 +154,7 @@ def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> 
     meas = sen.noise_sigma_m > 0 or any(sen.bias_m) or sen.drift_sigma_m > 0 or sen.delay_s > 0
     IP[L.MEAS_ON] = int(meas or kalman or every > 1)
     IP[L.NAV_KF] = int(kalman)
+    IP[L.NAV_WARM] = int(kalman and sc.navigation.start == "converged")
     IP[L.GNSS_EVERY] = every
     IP[L.EXTRAP] = int(link.extrapolate)
     IP[L.NBR] = int(r.neighbours)
@@ -251,6 +252,11 @@ def build_batch(runs: Sequence[Resolved]) -> Batch:
         if faulty:
             cov0 = np.array(navigation.covariance0(r.scenario))
             NAV[L.NAV_COV : L.NAV_COV + 6, c0:c1] = cov0[:, None]
+            if r.nav_error0.shape[0] == r.count:  # the converged start's errors
+                e = r.nav_error0
+                NAV[L.NAV_POS : L.NAV_POS + 3, c0:c1] = e[:, :, 0].T
+                NAV[L.NAV_WIND : L.NAV_WIND + 3, c0:c1] = e[:, :, 1].T
+                NAV[L.NAV_BIAS : L.NAV_BIAS + 3, c0:c1] = e[:, :, 2].T
         CA[:, :, c0:c1] = r.actor0.T[:, None, :]
         CC[:, :, c0:c1] = r.critic0.T[:, None, :]
         PH[c0:c1] = r.scenario.controller.psi_hat0

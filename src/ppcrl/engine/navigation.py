@@ -19,7 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ppcrl.core.navigation import position_sigma
+from ppcrl.core.navigation import position_sigma, steady_covariance
 from ppcrl.errors import ScenarioError
 from ppcrl.scenario.schema import Scenario
 
@@ -35,13 +35,58 @@ def gnss_every(sc: Scenario) -> int:
     return 1 if rate is None else max(1, round(1.0 / (rate * sc.sim.dt)))
 
 
-def covariance0(sc: Scenario) -> tuple[float, float, float, float, float, float]:
-    """The filter's covariance (pp, pw, pd, ww, wd, dd) at its first fix: the estimate
+def cold_covariance(sc: Scenario) -> tuple[float, float, float, float, float, float]:
+    """The filter's covariance (pp, pw, pd, ww, wd, dd) at a cold first fix: the estimate
     starts at the fix, so its error is the fix's noise and drift (σ² + σ_d², and −σ_d²
     with the drift estimate's), the velocity disturbance's `navigation.wind_prior`²."""
     sen = sc.sensors
     s2, d2 = sen.noise_sigma_m**2, sen.drift_sigma_m**2
     return (s2 + d2, 0.0, -d2, sc.navigation.wind_prior**2, 0.0, d2)
+
+
+@lru_cache(maxsize=64)
+def _steady(c0, dt, qw, sd, tau_d, every, r, tau) -> tuple[float, ...]:
+    out = np.empty(6)
+    steady_covariance(c0, dt, qw, sd, tau_d, every, r, tau, out)
+    return tuple(float(v) for v in out)
+
+
+def _model(sc: Scenario) -> tuple:
+    sen, dt = sc.sensors, sc.sim.dt
+    tau = round(sen.delay_s / dt) * dt
+    return (
+        dt,
+        sc.navigation.wind_walk**2,
+        sen.drift_sigma_m,
+        sen.drift_tau_s,
+        gnss_every(sc),
+        sen.noise_sigma_m**2,
+        tau,
+    )
+
+
+def covariance0(sc: Scenario) -> tuple[float, float, float, float, float, float]:
+    """The filter's covariance at k = 0: the steady one after a fix with
+    `navigation.start = "converged"`, else `cold_covariance`."""
+    cold = cold_covariance(sc)
+    if sc.navigation.start != "converged" or sc.navigation.estimator != "kalman":
+        return cold
+    pp, pw, pd, ww, wd, dd = _steady(cold, *_model(sc))
+    return (pp, pw, pd, ww, wd, dd)
+
+
+def start_errors(sc: Scenario, m: int, rng: np.random.Generator) -> np.ndarray:
+    """(m, 3, 3) each UAV's and axis's starting estimate error (position m, velocity
+    disturbance m/s, drift m), drawn from the steady covariance; zeros without a
+    converged start (and then nothing is drawn, so no other draw moves)."""
+    out = np.zeros((m, 3, 3))
+    if sc.navigation.estimator != "kalman" or sc.navigation.start != "converged":
+        return out
+    pp, pw, pd, ww, wd, dd = covariance0(sc)
+    cov = np.array([[pp, pw, pd], [pw, ww, wd], [pd, wd, dd]])
+    vals, vecs = np.linalg.eigh(cov)
+    root = vecs * np.sqrt(np.clip(vals, 0.0, None))  # root @ rootᵀ = cov (semi-definite)
+    return rng.standard_normal((m, 3, 3)) @ root.T
 
 
 @lru_cache(maxsize=64)
@@ -54,22 +99,10 @@ def _sigma(c0, dt, qw, sd, tau_d, every, r, tau, steps) -> np.ndarray:
 
 def error_sigma(sc: Scenario, steps: int) -> np.ndarray:
     """(steps + 1,) σ of the position the controller is given, per sample (m)."""
-    sen, dt = sc.sensors, sc.sim.dt
+    sen = sc.sensors
     if sc.navigation.estimator != "kalman":
         return np.full(steps + 1, math.hypot(sen.noise_sigma_m, sen.drift_sigma_m))
-    every = gnss_every(sc)
-    tau = round(sen.delay_s / dt) * dt
-    return _sigma(
-        covariance0(sc),
-        dt,
-        sc.navigation.wind_walk**2,
-        sen.drift_sigma_m,
-        sen.drift_tau_s,
-        every,
-        sen.noise_sigma_m**2,
-        tau,
-        steps,
-    )
+    return _sigma(covariance0(sc), *_model(sc), steps)
 
 
 def check(sc: Scenario, mu0: np.ndarray, rho: float, speed: float, steps: int) -> None:

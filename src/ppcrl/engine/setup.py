@@ -56,6 +56,9 @@ class Resolved:
     neighbours: bool = False
     edges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     edge_windows: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    #: with a converged navigation filter, (M, 3, 3) each UAV's starting estimate error
+    #: per axis (position m, velocity disturbance m/s, drift m); else zeros
+    nav_error0: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))
 
     @property
     def count(self) -> int:
@@ -339,9 +342,10 @@ def _resolve(sc: Scenario) -> Resolved:
         lost[loss.uav - 1] = min(lost[loss.uav - 1], loss.time_s)  # UAV numbers from 1
     keys = rng.integers(0, 2**62, size=m, dtype=np.int64)
     run_key = int(rng.integers(0, 2**62))
+    nav0 = navigation.start_errors(sc, m, rng)  # last: no earlier draw moves
     sim = sc.sim
     steps = round(sim.duration / sim.dt)
-    arrays = (offsets, init, mu0, crit, act, deta, dist, centres, widths, lost, keys)
+    arrays = (offsets, init, mu0, crit, act, deta, dist, centres, widths, lost, keys, nav0)
     for a in arrays:
         a.setflags(write=False)
     return Resolved(
@@ -370,6 +374,7 @@ def _resolve(sc: Scenario) -> Resolved:
         neighbours=neighbours,
         edges=_frozen(pairs),
         edge_windows=_frozen(windows),
+        nav_error0=nav0,
     )
 
 

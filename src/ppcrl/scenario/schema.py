@@ -362,6 +362,12 @@ class Navigation(Strict):
         le=BIG,
         description="the filter's initial σ of the velocity disturbance (m/s)",
     )
+    start: Literal["converged", "first-fix"] = Field(
+        "converged",
+        description="how the filter starts: 'converged' as after running before the "
+        "formation engages (its steady covariance, an error drawn from it), 'first-fix' "
+        "cold at the first fix (docs/navigation.md measures both)",
+    )
     check: bool = Field(
         True,
         description="refuse a run whose funnel ζ(t) is narrower than the navigation "
