@@ -254,8 +254,9 @@ class JSBSimPlant:
 
     aircraft: a JSBSim aircraft name; root: its folder (None: the package's, then the
     wheel's); origin (lat, lon) in degrees of x = y = 0 (z is height above sea level);
-    wind (3,) the steady wind (m/s, north/east/up, where the air moves); bank_max (rad)
-    the autopilot's bank limit; stall_alpha (rad).
+    wind: the steady wind (3,) (m/s, north/east/up, where the air moves) or the runs'
+    (`RunWind`); bank_max (rad) the autopilot's bank limit; gains: the autopilot's (default:
+    the aircraft interface's, `ppcrl.plants.aircraft`).
     """
 
     #: the driver lets `plant.*` limits through: they inform the law and the funnel check,
@@ -272,7 +273,6 @@ class JSBSimPlant:
         origin: tuple[float, float] = (34.25, 108.95),
         wind: "RunWind | tuple[float, float, float]" = (0.0, 0.0, 0.0),
         bank_max: float = math.radians(35.0),
-        stall_alpha: float = 0.4712,
         gains: Gains | None = None,
     ) -> None:
         self.aircraft, self.root = aircraft, root
@@ -280,7 +280,7 @@ class JSBSimPlant:
         # one steady wind for all, or each run's (`RunWind`)
         self.air = wind if isinstance(wind, RunWind) else None
         self.steady = np.asarray(wind if self.air is None else (0, 0, 0), dtype=float)
-        self.stall_alpha = stall_alpha
+        self.stall_alpha = math.inf  # the aircraft interface's, from `start`
         self.own_gains = gains
         self.loop = InnerLoop(gains or Gains(), bank_max)
         self.events = Events()

@@ -6,11 +6,11 @@ of the plant's time (docs/performance.md)."""
 import math
 
 from ppcrl.core.jit import jit
+from ppcrl.plants.units import FT, G0
 
 #: WGS84, as pymap3d's default ellipsoid
 WGS84_A = 6378137.0
 WGS84_F = 1.0 / 298.257223563
-FT = 0.3048
 
 
 @jit
@@ -80,12 +80,12 @@ def autopilot(cols, cmd, air, att, rates, dt, ref, integ, trim, gains, bank_max,
             integ[0, c] = held  # anti-windup: no integrating into a saturated throttle
         out[0, j] = min(1.0, max(0.0, thr))
         turn = dpsi + k_psi * wrap(ref[1, c] - psi)
-        phi_c = min(bank_max, max(-bank_max, math.atan(v * turn / 9.80665)))
+        phi_c = min(bank_max, max(-bank_max, math.atan(v * turn / G0)))
         phi, theta = att[0, j], att[1, j]
         out[2, j] = k_phi * (phi_c - phi) - k_p * rates[0, j]
         e_g = ref[2, c] - gam
         integ[1, c] = min(0.5, max(-0.5, integ[1, c] + dt * e_g))
         theta_c = trim[2, c] + (ref[2, c] - trim[3, c]) + k_g * e_g + k_gi * integ[1, c]
         out[1, j] = trim[1, c] - k_th * (theta_c - theta) + k_q * rates[1, j]
-        r_turn = 9.80665 * math.tan(phi) * math.cos(theta) / max(v, 1.0)
+        r_turn = G0 * math.tan(phi) * math.cos(theta) / max(v, 1.0)
         out[3, j] = k_r * (rates[2, j] - r_turn)

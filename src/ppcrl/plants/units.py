@@ -1,5 +1,4 @@
 """JSBSim's imperial units and ppcrl's SI ones: the one place the factors live."""
 
 FT = 0.3048  # m per ft
-LBF = 4.4482216152605  # N per lbf
-G0 = 9.80665  # m/s²
+G0 = 9.80665  # m/s², standard gravity
