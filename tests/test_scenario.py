@@ -150,3 +150,31 @@ def test_overrides_never_edit_the_callers_values() -> None:
     segs = [{"start": 1.0, "speed": 8.0}]
     load_scenario("paper", {"leader.segments": segs, "leader.segments.0.speed": 9.0})
     assert segs == [{"start": 1.0, "speed": 8.0}]
+
+
+def test_every_public_function_documents_its_parameters_and_returns() -> None:
+    import inspect
+
+    import ppcrl
+
+    missing = []
+    for name in ppcrl.__all__:
+        obj = getattr(ppcrl, name)
+        if inspect.isfunction(obj):
+            members = [(name, obj)]
+        elif obj is ppcrl.Result:
+            members = [
+                (f"Result.{m}", f)
+                for m, f in vars(obj).items()
+                if not m.startswith("_") and inspect.isfunction(f)
+            ]
+        else:
+            continue
+        for label, f in members:
+            doc = inspect.getdoc(f) or ""
+            takes = [p for p in inspect.signature(f).parameters if p != "self"]
+            if takes and "Parameters\n----------" not in doc:
+                missing.append(f"{label}: Parameters")
+            if "Returns\n-------" not in doc:
+                missing.append(f"{label}: Returns")
+    assert missing == []

@@ -122,9 +122,19 @@ class Result:
         return self._cache["finite"]
 
     def drawable(self, max_distance_m: float = 1e7) -> np.ndarray:
-        """(T,) the `finite` prefix cut where a pitch leaves [-π/2, π/2] or a position lies
-        farther than `max_distance_m` from the origin (Tacview and the 3-D views cannot show
-        it; only a diverging run gets there)."""
+        """The samples Tacview and the 3-D views can show.
+
+        Parameters
+        ----------
+        max_distance_m : float
+            The farthest a position may lie from the origin (m).
+
+        Returns
+        -------
+        numpy.ndarray
+            (T,) bool: the `finite` prefix, cut where a pitch leaves [-π/2, π/2] or a
+            position lies farther than `max_distance_m` (only a diverging run gets there).
+        """
         ok = self.finite.copy()
         if not ok.any():
             return ok
@@ -160,20 +170,47 @@ class Result:
         return good
 
     def series(self, name: str) -> np.ndarray:
-        """(T, M) samples of one follower variable, e.g. 'omega_x', 'psi_hat', 'wa_3'
-        (units: `UNITS`; NaN where a follower is not flying or after a divergence)."""
+        """One follower variable over time.
+
+        Parameters
+        ----------
+        name : str
+            A name of `var_names`, e.g. 'omega_x', 'psi_hat', 'wa_3' (units: `UNITS`).
+
+        Returns
+        -------
+        numpy.ndarray
+            (T, M) samples; NaN where a follower is not flying or after a divergence.
+        """
         if self.log is None:
             raise ValueError("this result has no time series (run with log_every > 0)")
         return self.log[:, self.var_names.index(name), :]
 
     def leader(self, name: str) -> np.ndarray:
-        """(T,) samples of a leader variable: x, y, z, v, psi, theta."""
+        """One leader variable over time.
+
+        Parameters
+        ----------
+        name : str
+            x, y, z (m), v (m/s), psi or theta (rad).
+
+        Returns
+        -------
+        numpy.ndarray
+            (T,) samples.
+        """
         if self.leader_log is None:
             raise ValueError("this result has no time series (run with log_every > 0)")
         return self.leader_log[:, LEADER_NAMES.index(name)]
 
     def attitude_errors(self) -> dict[str, np.ndarray]:
-        """(T, M) Δv (m/s), wrapped Δψ (rad), Δθ (rad) relative to the leader (Fig. 4)."""
+        """Speed, course and pitch relative to the leader (the paper's Fig. 4).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            'dv' (m/s), 'dpsi' (rad, wrapped to [−π, π)), 'dtheta' (rad), each (T, M).
+        """
         dv = self.series("v") - self.leader("v")[:, None]
         dpsi = self.series("psi") - self.leader("psi")[:, None]
         dpsi = (dpsi + np.pi) % (2 * np.pi) - np.pi
@@ -181,8 +218,15 @@ class Result:
         return {"dv": dv, "dpsi": dpsi, "dtheta": dth}
 
     def to_pandas(self) -> "pd.DataFrame":
-        """Long table of the finite samples: one row per (sample, UAV) with t (s), uav (from
-        1), every logged variable and the leader's (leader_x …); units in `UNITS`."""
+        """The time series as a long table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per (finite sample, UAV): t (s), uav (from 1), every logged variable,
+            a 6-DOF plant's columns (`plant_log`) and the leader's (leader_x …); units in
+            `UNITS` (`unit(column)`).
+        """
         import pandas as pd
 
         if self.log is None or self.leader_log is None:
@@ -204,14 +248,30 @@ class Result:
         return pd.DataFrame(cols)
 
     def plot(self) -> dict[str, "Figure"]:
-        """The paper-style figures (analogues of Figs 3–7) as matplotlib Figures, by name
-        (fig3_position_errors, …, fig7_adaptive); nothing is written."""
+        """The paper-style figures (analogues of Figs 3–7); nothing is written.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            By name: fig3_position_errors, …, fig7_adaptive.
+        """
         from ppcrl.figures import run_figures
 
         return run_figures(self)
 
     def save_figures(self, out_dir: "str | Path") -> list[str]:
-        """Write `plot()`'s figures as PNG files into out_dir; return their paths."""
+        """Write `plot()`'s figures as PNG files.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The folder to write into.
+
+        Returns
+        -------
+        list of str
+            The paths written.
+        """
         from ppcrl.figures import save_figures
 
         return save_figures(self, out_dir)

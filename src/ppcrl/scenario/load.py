@@ -17,7 +17,13 @@ Overrides = Mapping[str, Any] | Sequence[str] | None
 
 
 def builtin_names() -> list[str]:
-    """Names of the scenarios shipped with the package."""
+    """The scenarios shipped with the package.
+
+    Returns
+    -------
+    list of str
+        Their names, sorted (each loads with `load_scenario(name)`).
+    """
     files = resources.files("ppcrl").joinpath("scenarios")
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
@@ -265,5 +271,16 @@ def _drop_none(obj: Any) -> Any:
 
 
 def scenario_toml(scenario: Scenario) -> str:
-    """The fully resolved scenario as TOML, every default written out."""
+    """A scenario as TOML, every default written out.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    str
+        TOML text that `load_scenario` reads back to the same scenario.
+    """
     return tomli_w.dumps(_drop_none(scenario.model_dump(mode="python")))
