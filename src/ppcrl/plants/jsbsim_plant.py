@@ -262,7 +262,7 @@ class JSBSimPlant:
     #: the driver lets `plant.*` limits through: they inform the law and the funnel check,
     #: and the aircraft has its own
     honours_limits = True
-    #: the plant makes its runs' gusts and turbulence itself (`Wind`), so the driver lets
+    #: the plant makes its runs' gusts and turbulence itself (`RunWind`), so the driver lets
     #: batches with them through
     takes_wind = True
 
@@ -327,7 +327,7 @@ class JSBSimPlant:
     @classmethod
     def for_batch(cls, batch) -> "JSBSimPlant":
         """The plant of a batch whose runs all fly `plant.kind = "jsbsim"` with one
-        aircraft and origin: each follower's wind is its run's steady wind."""
+        aircraft and origin: each follower meets its run's wind, gust and turbulence."""
         runs = [r.scenario for r in batch.runs]
         first = runs[0]
         keys = {
