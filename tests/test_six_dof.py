@@ -157,3 +157,12 @@ def test_an_aircraft_without_either_interface_is_refused_in_one_line(tmp_path: P
     sc = ppcrl.load_scenario("paper-6dof", sets)
     with pytest.raises(ppcrl.ScenarioError, match=r"^plant\.aircraft: 'glider' has no fcs/rudder"):
         ppcrl.simulate(sc, log_every=0)
+
+
+def test_runs_of_different_aircraft_fly_in_one_call_and_report_events_unlogged() -> None:
+    short = {"sim.duration": 0.5}
+    aero = ppcrl.load_scenario("paper-6dof", short)
+    cub = ppcrl.load_scenario("paper-6dof", {**short, "plant.aircraft": "J3Cub"})
+    a, c = ppcrl.simulate_runs([aero, cub])  # batched apart: one aircraft per batch
+    for res in (a, c):
+        assert res.metrics["plant_events"] == [] and not res.metrics["diverged"]

@@ -30,6 +30,17 @@ Q_POSITION = 1e-6
 
 
 @jit_internal
+def drift_step(dt, sd, tau_d):
+    """The drift state's decay a = e^(−dt/τ_d) over a step and the variance σ_d² (1 − a²)
+    it gains, as the sensor's drift model (`ppcrl.core.step.measure`); (1, 0) without
+    drift."""
+    if sd > 0.0:
+        a = exp(-dt / tau_d)
+        return a, sd * sd * (1.0 - a * a)
+    return 1.0, 0.0
+
+
+@jit_internal
 def covariance_step(c, dt, qw, a, qd, fix, r, tau):
     """The covariance (pp, pw, pd, ww, wd, dd) after one step's prediction (F c Fᵀ + Q)
     and, when `fix`, the update by a fix of variance r (m²) taken tau s ago; returns the
@@ -74,11 +85,7 @@ def estimate(NAV, i, k, dt, fix, z, u, r, qw, sd, tau_d, tau, warm, truth, wtrue
                 NAV[L.NAV_BIAS + ax, i] = 0.0
             NAV[L.NAV_U + ax, i] = u[ax]
         return (NAV[L.NAV_POS, i], NAV[L.NAV_POS + 1, i], NAV[L.NAV_POS + 2, i])
-    a = 1.0
-    qd = 0.0
-    if sd > 0.0:
-        a = exp(-dt / tau_d)  # as the sensor's drift model (`ppcrl.core.step.measure`)
-        qd = sd * sd * (1.0 - a * a)
+    a, qd = drift_step(dt, sd, tau_d)
     c0 = L.NAV_COV
     cov = (
         NAV[c0, i],
@@ -112,11 +119,7 @@ def position_sigma(c, dt, qw, sd, tau_d, every, r, tau, steps, out):
     """The filter's position σ (m) at samples 1 … steps into out[1 …] (out[0]: at the first
     fix), from the covariance c at the first fix, with a fix every `every` steps — what
     `estimate` computes for every UAV, whatever the fixes say."""
-    a = 1.0
-    qd = 0.0
-    if sd > 0.0:
-        a = exp(-dt / tau_d)
-        qd = sd * sd * (1.0 - a * a)
+    a, qd = drift_step(dt, sd, tau_d)
     out[0] = c[0] ** 0.5
     for k in range(1, steps + 1):
         c, _ = covariance_step(c, dt, qw, a, qd, every <= 1 or k % every == 0, r, tau)
@@ -127,11 +130,7 @@ def position_sigma(c, dt, qw, sd, tau_d, every, r, tau, steps, out):
 def steady_covariance(c, dt, qw, sd, tau_d, every, r, tau, out):
     """out (6,) the covariance right after a fix once the recursion has settled (from c,
     at most 10⁶ steps, until a fix changes no entry by more than 1e-14 relative)."""
-    a = 1.0
-    qd = 0.0
-    if sd > 0.0:
-        a = exp(-dt / tau_d)
-        qd = sd * sd * (1.0 - a * a)
+    a, qd = drift_step(dt, sd, tau_d)
     prev = c
     for k in range(1, 1000001):
         fix = every <= 1 or k % every == 0

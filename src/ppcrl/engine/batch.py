@@ -108,8 +108,18 @@ def structure_key(r: Resolved) -> tuple:
         r.centres.tobytes(),
         r.widths.tobytes(),
         r.kind == "literal",
-        r.scenario.plant.kind,
+        _plant_key(r),
     )
+
+
+def _plant_key(r: Resolved) -> tuple:
+    """What a batch's runs share about their plant: the kind, and for JSBSim the aircraft
+    and the origin its geodesy starts from (`JSBSimPlant.for_batch` takes one of each)."""
+    pl = r.scenario.plant
+    if pl.kind == "first-order":
+        return (pl.kind,)
+    o = r.scenario.origin
+    return (pl.kind, pl.aircraft, pl.aircraft_root, o.latitude_deg, o.longitude_deg)
 
 
 def _fill_agent_params(P: np.ndarray, IP: np.ndarray, r: Resolved, run: int) -> None:

@@ -35,9 +35,10 @@ class RawOutput:
     leader_log: np.ndarray | None
     wall_time_s: float
     #: what a Python plant logged beside the controller's rows: name → (n_log, N), and its
-    #: events (batch column, time s, what); empty for the compiled first-order model
+    #: events (batch column, time s, what); empty and None for the compiled first-order
+    #: model
     plant_log: dict[str, np.ndarray] = field(default_factory=dict)
-    plant_events: list[tuple[int, float, str]] = field(default_factory=list)
+    plant_events: list[tuple[int, float, str]] | None = None
 
 
 def n_log_samples(steps: int, log_every: int) -> int:

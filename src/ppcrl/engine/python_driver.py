@@ -158,7 +158,7 @@ def run_python(batch: Batch, plant: Plant, log_every: int = 0) -> RawOutput:
         leader_log=llog if n_log else None,
         wall_time_s=wall,
         plant_log=dict(getattr(plant, "log", {})) if n_log else {},
-        plant_events=list(getattr(plant, "event_list", [])),
+        plant_events=list(plant.event_list) if hasattr(plant, "event_list") else None,
     )
 
 

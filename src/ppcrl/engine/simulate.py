@@ -27,10 +27,11 @@ def _results(raw, wall_share: float) -> list[Result]:
         a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
         metrics = run_metrics(ACC[:, a : a + m], RACC[:, j], b.dt, b.steps, wall_share)
         metrics["funnel_rho"] = r.rho  # `funnel.rho`, or what "auto" picked
-        events = [(c - a, t, what) for c, t, what in raw.plant_events if a <= c < a + m]
-        if raw.plant_events or raw.plant_log:
+        if raw.plant_events is not None:  # a Python plant's, with or without logging
             metrics["plant_events"] = [
-                {"uav": c + 1, "t_s": t, "what": what} for c, t, what in events
+                {"uav": c - a + 1, "t_s": t, "what": what}
+                for c, t, what in raw.plant_events
+                if a <= c < a + m
             ]
         log = raw.log[:, :, a : a + m] if raw.log is not None else None
         llog = raw.leader_log[:, :, j] if raw.leader_log is not None else None

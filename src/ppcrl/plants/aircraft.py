@@ -81,8 +81,3 @@ WHEEL = Interface(
         k_gamma_i=1.0,
     ),
 )
-
-
-def interface(aircraft: str) -> Interface:
-    """The Aerosonde's interface for the package's aircraft, the wheel's for any other."""
-    return AEROSONDE if aircraft == "aerosonde" else WHEEL

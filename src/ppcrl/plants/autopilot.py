@@ -51,7 +51,6 @@ class InnerLoop:
     (compiled: `ppcrl.plants.kernels.autopilot`)."""
 
     def __init__(self, gains: Gains, bank_max: float) -> None:
-        self.g = gains
         self.bank_max = bank_max
         self._gains = (
             *gains.eta,

@@ -315,7 +315,7 @@ class JSBSimPlant:
         if not self.log:
             self.log = {name: np.full((n_log, n), np.nan) for name in self.LOGGED}
         if self.last is None or self.agents is None:
-            return  # before the first step: the aircraft start at the next call
+            return  # a driver that logs before calling `start`: nothing to record yet
         col = np.searchsorted(self.agents, agents)
         for name, src in self.LOGGED.items():
             self.log[name][j, agents] = self.last[IDX[src], col]
