@@ -3,7 +3,8 @@
 Run: python benchmarks/navigation/sigmas.py [runs per setting, default 200] (a few minutes).
 The paper's formation with the disturbed study's l(t) (sinusoidal [1, 1, 0.5] m/s, 0.1 Hz),
 initial errors drawn inside 90% of ζ(0), GNSS fixes at 10 Hz with white noise σ, through the
-Kalman filter (`navigation.estimator = "kalman"`) or raw at every step.
+Kalman filter (`navigation.estimator = "kalman"`, started cold at the first fix, the harder
+start) or raw at every step.
 
 1. Is the filter honest? For each σ: its steady position σ (the covariance every UAV runs)
    against the RMS and the largest |ε| of the true estimate error ε = ω̂ − ω over the steady
@@ -37,6 +38,7 @@ def sensor(sigma: float, kalman: bool) -> dict:
             "sensors.noise_sigma_m": sigma,
             "sensors.gnss_rate_hz": 10.0,
             "navigation.estimator": "kalman",
+            "navigation.start": "first-fix",  # the harder start: the tables' runs
         }
     return {"sensors.noise_sigma_m": sigma}
 
