@@ -59,7 +59,7 @@ def test_address_of_checks_the_return_type() -> None:
 def test_the_helper_process_fills_the_cache_for_the_kernel(tmp_path: Path) -> None:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     done = subprocess.run(
-        [sys.executable, "-m", "ppcrl.core.precompile", "3", "64", "0", "0", "0", "_finite"],
+        [sys.executable, "-m", "ppcrl.core.precompile", "3", "64", "0", "0", "0", "0", "_finite"],
         env=env,
         check=True,
         timeout=300,

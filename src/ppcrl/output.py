@@ -88,6 +88,16 @@ def summary_table(res: Result) -> Table:
     return table
 
 
+def mpc_line(mpc: dict[str, Any]) -> str:
+    """One line on the kind mpc's solves: count, fallbacks, compute per step and solve."""
+    c = mpc["compute"]
+    return (
+        f"mpc: {mpc['solves']} solves, {mpc['fallbacks']} fallbacks; compute "
+        f"{c['per_step_ms']:.3g} ms per step, {c['per_solve_ms_median']:.3g} ms per solve "
+        f"(median; p99 {c['per_solve_ms_p99']:.3g})"
+    )
+
+
 def prepare(
     name_or_path: str,
     controller: str | None = None,
@@ -177,6 +187,8 @@ def run_to_dir(
         raise
     if console is not None:
         console.print(summary_table(res))
+        if "mpc" in res.metrics:
+            console.print(mpc_line(res.metrics["mpc"]), markup=False, highlight=False)
         console.print(f"wrote {printable(str(out))}", markup=False, highlight=False)
     line, held = verdict(res.metrics, scenario.safety.min_separation_m)
     if console is not None:

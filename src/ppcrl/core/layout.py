@@ -7,9 +7,9 @@ the resulting module constants as compile-time constants. `ppcrl.engine.batch` f
 rows; `ppcrl.core.record` copies them into the per-agent records the step reads.
 """
 
-from ppcrl.core.kinds import KINDS, LITERAL, NO_PPC, NO_RL, PPC_RL
+from ppcrl.core.kinds import KINDS, LITERAL, MPC, NO_PPC, NO_RL, PPC_RL
 
-__all__ = ["KINDS", "LITERAL", "NO_PPC", "NO_RL", "PPC_RL", "Rows"]
+__all__ = ["KINDS", "LITERAL", "MPC", "NO_PPC", "NO_RL", "PPC_RL", "Rows"]
 
 
 class Rows:
@@ -83,6 +83,10 @@ DIST_PH = _p("dist_phase", 9)
 #: 2.0: the same, also pitching with the leader (`formation.pitch`);
 #: 0.0: OFF is fixed in north, east, up (the paper's constant offsets)
 FRAME = _p("frame")
+#: the command (v*, ψ*, θ*) a controller written in Python set for the coming chunk of
+#: steps (kinds in `kinds.EXTERNAL`, `ppcrl.optimal.mpc`): the only rows of P that change
+#: during a run (between kernel calls, by that controller)
+EXT_CMD = _p("external_command", 3)
 NP = _p.size
 
 # ---- per-agent int parameters IP (NI, N) ----
@@ -201,6 +205,11 @@ A_MAX_RATIO_MEAS = _a("max_ratio_measured")  # max ratio of the error the contro
 A_LOST_T = _a("lost_time")  # time the agent was lost (inf if never)
 A_COST = _a("cost")  # ∫ V dt, V = eᵀe + UᵀU
 A_SAFE = _a("safety_active")  # samples at which the separation filter changed V_d
+#: what the controller saw at its last sample, for a controller written in Python (kinds
+#: in `kinds.EXTERNAL`; written by their law only): the position it measured (m) and the
+#: leader packet (x, y, z, v, ψ, θ)
+A_SEEN_POS = _a("seen_position", 3)
+A_SEEN_LEAD = _a("seen_leader", 6)
 NACC = _a.size
 
 # ---- per-run accumulators RACC (NRACC, R) ----

@@ -91,6 +91,8 @@ SN1 = _r("barrier1_normal", 3)
 SB1 = _r("barrier1_bound")
 SN2 = _r("barrier2_normal", 3)
 SB2 = _r("barrier2_bound")
+# the command a controller written in Python computed (kinds in `kinds.EXTERNAL`)
+EXT = _r("external_command", 3)
 # ---- outputs of the control phase, read by the log and the integration phase ----
 SLOT = _r("slot", 3)  # the slot flown now, north/east/up (OFF, turned in the leader frame)
 SV = _r("slot_velocity", 3)  # leader velocity plus the slot's turning (m/s)
@@ -148,6 +150,9 @@ COPIED = (
     (RPSI, L.RATE_PSI),
     (RTH, L.RATE_TH),
     (FRAME, L.FRAME),
+    (EXT, L.EXT_CMD),
+    (EXT + 1, L.EXT_CMD + 1),
+    (EXT + 2, L.EXT_CMD + 2),
 )
 
 #: (record row, row of RP) of the run's parameters copied into each of its agents' records

@@ -66,6 +66,7 @@ from ppcrl.core.record import (
     DRIVE,
     ETA,
     ETA_NOM,
+    EXT,
     FIN,
     FRAME,
     GB,
@@ -143,15 +144,19 @@ NN = 7
 MEASURED = X
 
 
-def configure(nodes: int, faults: bool, literal: bool, safety: bool = False) -> dict:
+def configure(
+    nodes: int, faults: bool, literal: bool, safety: bool = False, external: bool = False
+) -> dict:
     """The module constants of a variant: NN, MEASURED (the controller's position rows) and
     the names of the functions `control` calls as LAW and TRUE_ERROR and the position law
     as VELOCITY, so that `control` has no branch on a switch and a switched-off law, fault
-    path or filter is never compiled into a variant."""
+    path or filter is never compiled into a variant. `external`: the command comes from a
+    controller written in Python (`_external_law`)."""
+    law = "_external_law" if external else ("_literal_law" if literal else "_position_law")
     return {
         "NN": nodes,
         "MEASURED": MEAS if faults else X,
-        "LAW": "_literal_law" if literal else "_position_law",
+        "LAW": law,
         "TRUE_ERROR": "_true_error" if faults else "_same_error",
         "VELOCITY": "_guarded_velocity" if safety else "_plain_velocity",
     }
@@ -163,6 +168,7 @@ FUNCTIONS = (
     "measure",
     "packet_velocity",
     "_literal_law",
+    "_external_law",
     "_desired",
     "_steps",
     "_plain_velocity",
@@ -385,6 +391,40 @@ def _literal_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
     pmax = buf[p + PMAX * s]
     th_cmd = min(max(l5 + u2, -pmax), pmax)
     return v_cmd, l4 + u1, th_cmd, ss, ee * ss / a2, e0, e1, e2, o0, o1, o2, e0, e1, e2
+
+
+@jit_internal
+def _external_law(buf, p, s, w0, w1, w2, z0, z1, z2, zd0, zd1, zd2):
+    """The command (v*, ψ*, θ*) a controller written in Python put in rows EXT (kinds of
+    `kinds.EXTERNAL`, the NMPC of `ppcrl.optimal.mpc`), with e = the transform of ω (so V
+    and the cost are the PPC variants') and no learning (s = 0, φ and Ψ̂'s drive 0). What
+    the controller saw (the position at rows MEASURED, the packet) goes to the accumulator
+    rows A_SEEN_*, for it to read between kernel calls. Returns what `_position_law`
+    returns."""
+    a = p + ACC * s
+    for c in range(3):
+        buf[a + (L.A_SEEN_POS + c) * s] = buf[p + (MEASURED + c) * s]
+    for c in range(6):
+        buf[a + (L.A_SEEN_LEAD + c) * s] = buf[p + (LEAD + c) * s]
+    et0, _, _ = transform(w0, z0)
+    et1, _, _ = transform(w1, z1)
+    et2, _, _ = transform(w2, z2)
+    return (
+        buf[p + EXT * s],
+        buf[p + (EXT + 1) * s],
+        buf[p + (EXT + 2) * s],
+        0.0,
+        0.0,
+        et0,
+        et1,
+        et2,
+        0.0,
+        0.0,
+        0.0,
+        et0,
+        et1,
+        et2,
+    )
 
 
 @jit_internal

@@ -161,19 +161,22 @@ def tiles_for(
     faults: bool = False,
     literal: bool = False,
     safety: bool = False,
+    external: bool = False,
 ) -> "Variant":
     """The tile kernel for an RBF of `nodes` nodes, tiles of `lanes` lanes (T, or SMALL_T
     for small batches), with or without the fault pre-step and the literal law:
     `advance(*args, groups)` (the arguments of `advance_tiles` without F and scratch).
-    Compiled on first use, cached."""
-    key = (int(nodes), int(lanes), bool(faults), bool(literal), bool(safety))
+    Compiled on first use, cached. `external`: the law of the kinds whose command a
+    controller written in Python computes (only the Python-level driver's sweeps use it).
+    """
+    key = (int(nodes), int(lanes), bool(faults), bool(literal), bool(safety), bool(external))
     with _BUILD_LOCK:  # the driver's threads may ask for a new variant at the same time
         if key not in _VARIANTS:
             _VARIANTS[key] = Variant(*key)
     return _VARIANTS[key]
 
 
-def compile_lanes(key: tuple[int, int, bool, bool, bool], names: tuple[str, ...]) -> None:
+def compile_lanes(key: tuple[int, int, bool, bool, bool, bool], names: tuple[str, ...]) -> None:
     """Compile (into the on-disk cache) the named lane loops of the variant `key`."""
     v = Variant(*key)
     for name in names:
@@ -185,17 +188,23 @@ class Variant:
     FAULTS = faults, LITERAL = literal, and the separation filter's position law."""
 
     def __init__(
-        self, nodes: int, lanes: int, faults: bool, literal: bool, safety: bool = False
+        self,
+        nodes: int,
+        lanes: int,
+        faults: bool,
+        literal: bool,
+        safety: bool = False,
+        external: bool = False,
     ) -> None:
         if lanes not in (tile.T, tile.SMALL_T):
             raise ValueError(f"lanes: must be {tile.T} or {tile.SMALL_T}, not {lanes}")
         glb = dict(vars(tile))
         glb.update(T=lanes, NN=nodes, FAULTS=faults, LITERAL=literal, **CALLS)
-        choices = step.configure(nodes, faults, literal, safety)
+        choices = step.configure(nodes, faults, literal, safety, external)
         sglb = dict(vars(step))
         sglb.update(NN=nodes, MEASURED=choices["MEASURED"])
         suffix = f"_n{nodes}_t{lanes}" + ("_f" if faults else "") + ("_l" if literal else "")
-        suffix += "_s" if safety else ""
+        suffix += ("_s" if safety else "") + ("_x" if external else "")
 
         def copy(
             name: str, module: types.ModuleType = tile, into: dict | None = None
@@ -235,7 +244,7 @@ class Variant:
             if faults or name not in ("_measure", "_packet_velocity", "_draws")
         }
         self.order = tuple(name for name in ORDER if name in self.lanes)
-        self.key = (nodes, lanes, faults, literal, safety)
+        self.key = (nodes, lanes, faults, literal, safety, external)
         self.kernel = _kernel(copy("advance_tiles"))
         self.addresses: tuple[int, ...] | None = None
         self._lock = threading.Lock()
@@ -274,7 +283,7 @@ class Variant:
         self.addresses = tuple(addresses[name] for name, _, _ in BY_ADDRESS)
 
 
-def scratch(key: tuple[int, int, bool, bool, bool], RIP: np.ndarray, groups: np.ndarray) -> tuple:
+def scratch(key: tuple[int, int, bool, bool, bool, bool], RIP: np.ndarray, groups: np.ndarray) -> tuple:
     """The kernel's work arrays for these groups (see `tile.advance_tiles`)."""
     nodes, lanes = key[0], key[1]
     first = RIP[L.R_FIRST]
@@ -336,7 +345,7 @@ class _Helper:
 
     @classmethod
     def start(
-        cls, key: tuple[int, int, bool, bool, bool], order: tuple[str, ...]
+        cls, key: tuple[int, int, bool, bool, bool, bool], order: tuple[str, ...]
     ) -> "_Helper | None":
         """Start it on `order` for the variant `key`; None if it cannot start."""
         try:

@@ -13,6 +13,7 @@ import numpy as np
 
 from ppcrl.core import layout as L
 from ppcrl.core.arrays import Acc, Params, State
+from ppcrl.core.kinds import EXTERNAL
 from ppcrl.engine import limits, navigation
 from ppcrl.engine.padding import padded, padded_empty, padded_full
 from ppcrl.engine.setup import Resolved
@@ -108,6 +109,8 @@ def structure_key(r: Resolved) -> tuple:
         r.centres.tobytes(),
         r.widths.tobytes(),
         r.kind == "literal",
+        r.kind in EXTERNAL,
+        r.scenario.controller.mpc if r.kind in EXTERNAL else None,
         _plant_key(r),
     )
 

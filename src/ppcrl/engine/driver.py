@@ -9,11 +9,13 @@ import itertools
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from ppcrl.core import layout as L
 from ppcrl.core.arrays import Acc, Params, State
+from ppcrl.core.kinds import EXTERNAL, KINDS
 from ppcrl.core.tile import SMALL_T as TILE_LANES_SMALL
 from ppcrl.core.tile import T as TILE_LANES
 from ppcrl.core.variants import available_cores, tiles_for
@@ -21,6 +23,18 @@ from ppcrl.engine.batch import Batch, has_faults
 from ppcrl.engine.padding import is_padded, padded
 
 PARALLEL_MIN_AGENTS = 64
+
+
+class ChunkController(Protocol):
+    """A controller written in Python that sets the commands of a batch's agents between
+    kernel calls (kinds in `kinds.EXTERNAL`; `ppcrl.optimal.mpc.Mpc`)."""
+
+    #: steps per kernel call: the command it sets is held over them
+    every: int
+
+    def before(self, k: int, batch: "Batch") -> None:
+        """Set rows EXT_CMD of the batch's P for steps k … k + every − 1."""
+        ...
 #: agents per run group (the unit of cache blocking and of parallel work)
 GROUP_AGENTS = 256
 
@@ -39,6 +53,8 @@ class RawOutput:
     #: model
     plant_log: dict[str, np.ndarray] = field(default_factory=dict)
     plant_events: list[tuple[int, float, str]] | None = None
+    #: per run, what a controller written in Python reports (kind mpc: its solves)
+    controller_report: list[dict] | None = None
 
 
 def n_log_samples(steps: int, log_every: int) -> int:
@@ -82,7 +98,15 @@ def choose_kernel(batch: Batch, lanes: int | None = None):
     lanes = lanes or tile_lanes(batch)
     literal = bool((batch.params.IP[L.KIND] == L.LITERAL).any())
     safety = bool((batch.params.RP[L.SAFE_ON] != 0.0).any())
-    return tiles_for(batch.params.centres.shape[0], lanes, has_faults(batch), literal, safety)
+    external = has_external(batch)
+    nodes = batch.params.centres.shape[0]
+    return tiles_for(nodes, lanes, has_faults(batch), literal, safety, external)
+
+
+def has_external(batch: Batch) -> bool:
+    """Whether the batch's commands come from a controller written in Python (its runs are
+    all of kinds in `kinds.EXTERNAL`, or none is: `structure_key` keeps them apart)."""
+    return bool(np.isin(batch.params.IP[L.KIND], [KINDS[k] for k in EXTERNAL]).any())
 
 
 def run_groups(first: np.ndarray, count: np.ndarray, target: int) -> np.ndarray:
@@ -134,6 +158,7 @@ def run_batch(
     parallel: bool | None = None,
     progress=None,
     lanes: int | None = None,
+    controller: ChunkController | None = None,
 ) -> RawOutput:
     """Advance a freshly built batch over its whole horizon (the batch's state is updated).
 
@@ -141,7 +166,11 @@ def run_batch(
     are the same bits either way. progress: optional callable(steps_done, steps_total)
     called between chunks. lanes: lanes per tile (default `tile_lanes`; same bits).
     separation_every: steps between separation checks (default: the scenario's).
+    controller: for a batch of kinds in `kinds.EXTERNAL`, what sets their commands before
+    each kernel call (the calls then advance `controller.every` steps each).
     """
+    if has_external(batch) != (controller is not None):
+        raise ValueError("a batch of kinds in kinds.EXTERNAL needs a controller, others none")
     n, dt = batch.steps, batch.dt
     pad_batch(batch)
     nodes = batch.params.centres.shape[0]
@@ -157,7 +186,7 @@ def run_batch(
         separation_every = batch.separation_every
     lanes = lanes or tile_lanes(batch)
     kernel = choose_kernel(batch, lanes)
-    chunk = max(1, min(n + 1, 500))
+    chunk = max(1, min(n + 1, 500)) if controller is None else controller.every
     workers = worker_count(batch.n_agents, parallel)
     target = max(lanes, min(GROUP_AGENTS, -(-batch.n_agents // (4 * workers))))
     groups = run_groups(RIP[L.R_FIRST], RIP[L.R_COUNT], target)
@@ -168,6 +197,8 @@ def run_batch(
         k = 0
         while k <= n:
             k1 = min(n + 1, k + chunk)
+            if controller is not None:
+                controller.before(k, batch)
             args = (
                 k,
                 k1,

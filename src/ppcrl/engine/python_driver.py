@@ -22,7 +22,7 @@ from ppcrl.core.record import ACC as R_ACC
 from ppcrl.core.record import D0, ETA, NSTATE, PH, VC, rows
 from ppcrl.core.variants import tiles_for
 from ppcrl.engine.batch import Batch, fault_flags
-from ppcrl.engine.driver import RawOutput, n_log_samples
+from ppcrl.engine.driver import RawOutput, has_external, n_log_samples
 from ppcrl.errors import ScenarioError
 
 
@@ -116,6 +116,8 @@ class Loop:
                 f"({', '.join(on)} on here)",
             )
         P, IP, RP, _, _, centres, widths, _, _ = batch.params
+        if has_external(batch):
+            raise ScenarioError("controller.kind", "mpc runs on the compiled first-order plant")
         if (RP[L.SAFE_ON] != 0.0).any():
             raise ScenarioError("safety.filter", "runs on the compiled driver only, for now")
         own_limits = getattr(plant, "honours_limits", False)

@@ -215,12 +215,31 @@ def resolve(sc: Scenario, kind: str | None = None) -> Resolved:
     (|ω_k(0)| < ζ_k(0)).
     """
     kind = kind or sc.controller.kind
+    if kind == "mpc":
+        _check_mpc(sc)
     cache = sc._resolved
     if kind not in cache:
         base = cache.get(sc.controller.kind) or _resolve(sc)
         cache[sc.controller.kind] = base
         cache[kind] = base if kind == base.kind else replace(base, kind=kind)
     return cache[kind]
+
+
+def _check_mpc(sc: Scenario) -> None:
+    """ScenarioError for what the kind mpc (`ppcrl.optimal.mpc`) does not fly."""
+    every = sc.controller.mpc.interval_s / sc.sim.dt
+    if abs(every - round(every)) > 1e-9 * every or round(every) < 1:
+        raise ScenarioError(
+            "controller.mpc.interval_s",
+            f"must be a whole number of sim.dt = {sc.sim.dt:g} s "
+            f"({sc.controller.mpc.interval_s:g} s here)",
+        )
+    if sc.safety.filter:
+        raise ScenarioError("safety.filter", "the kind mpc has no filter seam")
+    if sc.formation.frame == "leader":
+        raise ScenarioError("formation.frame", "the kind mpc flies world-frame slots")
+    if sc.plant.kind != "first-order":
+        raise ScenarioError("plant.kind", "the kind mpc runs on the first-order plant")
 
 
 def _resolve(sc: Scenario) -> Resolved:

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 from ppcrl.core import layout as L
 from ppcrl.core.kinds import KINDS
 from ppcrl.engine.batch import build_batch, fault_signature, structure_key
-from ppcrl.engine.driver import run_batch
+from ppcrl.engine.driver import has_external, run_batch
 from ppcrl.engine.setup import Resolved, resolve
 from ppcrl.errors import ScenarioError
 from ppcrl.metrics import run_metrics
@@ -27,6 +27,8 @@ def _results(raw, wall_share: float) -> list[Result]:
         a, m = int(RIP[L.R_FIRST, j]), int(RIP[L.R_COUNT, j])
         metrics = run_metrics(ACC[:, a : a + m], RACC[:, j], b.dt, b.steps, wall_share)
         metrics["funnel_rho"] = r.rho  # `funnel.rho`, or what "auto" picked
+        if raw.controller_report is not None:  # a Python controller's (kind mpc)
+            metrics["mpc"] = raw.controller_report[j]
         if raw.plant_events is not None:  # a Python plant's, with or without logging
             metrics["plant_events"] = [
                 {"uav": c - a + 1, "t_s": t, "what": what}
@@ -96,7 +98,15 @@ def simulate_runs(
             from ppcrl.plants.jsbsim_plant import JSBSimPlant
 
             own = JSBSimPlant.for_batch(batch)
-        if own is None:
+        if own is None and has_external(batch):
+            from ppcrl.optimal.mpc import Mpc
+
+            ctl = Mpc(batch)
+            raw = run_batch(
+                batch, log_every=log_every, parallel=parallel, progress=progress, controller=ctl
+            )
+            raw.controller_report = ctl.report(batch)
+        elif own is None:
             raw = run_batch(batch, log_every=log_every, parallel=parallel, progress=progress)
         else:
             from ppcrl.engine.python_driver import run_python

@@ -21,7 +21,7 @@ from pydantic import (
     model_validator,
 )
 
-from ppcrl.core.kinds import ControllerKind
+from ppcrl.core.kinds import KIND_HELP, ControllerKind
 
 #: the largest coordinate or vector component a scenario may hold (m, m/s): far beyond any
 #: flight, small enough that sums and squares of a state stay finite
@@ -219,8 +219,42 @@ class Rbf(Strict):
         return self
 
 
+class Mpc(Strict):
+    horizon_s: float = Field(
+        2.0, gt=0, le=60, description="prediction horizon of the kind mpc (s; whole intervals)"
+    )
+    interval_s: float = Field(
+        0.1,
+        gt=0,
+        le=10,
+        description="the kind mpc re-solves every interval and holds the command over it "
+        "(s; a whole number of sim.dt)",
+    )
+    substeps: int = Field(
+        2,
+        ge=0,
+        le=1000,
+        description="RK4 steps per interval in the prediction, the cost sampled at each "
+        "(0: one per sim.dt, the engine's own discretization)",
+    )
+    funnel_constraint: bool = Field(
+        True, description="the funnel |ω| < ζ as a constraint at the prediction's nodes"
+    )
+    max_iter: int = Field(100, ge=1, le=10000, description="IPOPT's iteration limit per solve")
+    tol: float = Field(1e-6, gt=0, le=1, description="IPOPT's tolerance")
+
+    @model_validator(mode="after")
+    def _blocks(self) -> "Mpc":
+        blocks = self.horizon_s / self.interval_s
+        if round(blocks) < 1 or abs(blocks - round(blocks)) > 1e-9 * blocks:
+            raise ValueError("horizon_s must be a whole number (≥ 1) of interval_s")
+        if round(blocks) > 200:
+            raise ValueError("horizon_s must be at most 200 intervals")
+        return self
+
+
 class Controller(Strict):
-    kind: ControllerKind = Field("ppc-rl", description="ppc-rl | no-rl | no-ppc | literal")
+    kind: ControllerKind = Field("ppc-rl", description=KIND_HELP)
     c: float = Field(0.4, gt=0, description="feedback gain c of (15); see docs/design.md")
     a: float = Field(2.0, gt=0, description="constant a of the adaptive law (28)")
     b: float = Field(0.5, ge=0, description="decay b of (28): dΨ̂/dt = −bΨ̂ + … (1/s)")
@@ -242,6 +276,10 @@ class Controller(Strict):
         "with (docs/limits.md)",
     )
     rbf: Rbf = Field(default_factory=Rbf, description="the RBF network of critic and actor")
+    mpc: Mpc = Field(
+        default_factory=Mpc,
+        description="the receding-horizon NMPC of the kind mpc (docs/optimality.md)",
+    )
 
     @model_validator(mode="after")
     def _gain_condition(self) -> "Controller":
