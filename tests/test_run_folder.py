@@ -107,6 +107,8 @@ def test_the_run_folder_reruns_to_the_same_metrics(kind: str, tmp_path: Path) ->
         k: v for k, v in p2.items() if k not in VOLATILE
     }
     m1.pop("wall_time_s", None), m2.pop("wall_time_s", None)
+    for m in (m1, m2):  # the kind mpc's compute times vary like the wall time
+        m.get("mpc", {}).pop("compute", None)
     assert m1 == m2
     assert f'kind = "{kind}"' in (first / "scenario.toml").read_text()
 

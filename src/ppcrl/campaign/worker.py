@@ -112,6 +112,9 @@ def schema(plan: Plan) -> pa.Schema:
         for k in CANDIDATE_KEYS
     ]
     fields += [pa.field("per_uav", pa.string())]
+    # the kind mpc's solves and fallbacks (null for the other kinds); its compute times
+    # vary from run to run, so they stay out of a campaign's rows
+    fields += [pa.field("mpc_solves", pa.int64()), pa.field("mpc_fallbacks", pa.int64())]
     return pa.schema(fields)
 
 
@@ -140,6 +143,9 @@ def metric_columns(metrics: dict[str, Any]) -> dict[str, Any]:
         for k in CANDIDATE_KEYS:
             row[f"candidates.{p}.{k}"] = _num(cand.get(p, {}).get(k))
     row["per_uav"] = json.dumps(metrics.get("per_uav", []), allow_nan=True)
+    mpc = metrics.get("mpc")
+    row["mpc_solves"] = None if mpc is None else int(mpc["solves"])
+    row["mpc_fallbacks"] = None if mpc is None else int(mpc["fallbacks"])
     return row
 
 

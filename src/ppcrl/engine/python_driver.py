@@ -117,7 +117,10 @@ class Loop:
             )
         P, IP, RP, _, _, centres, widths, _, _ = batch.params
         if has_external(batch):
-            raise ScenarioError("controller.kind", "mpc runs on the compiled first-order plant")
+            raise ScenarioError(
+                "controller.kind",
+                "the kind mpc runs on the compiled driver only (not JSBSim, not the HIL rig)",
+            )
         if (RP[L.SAFE_ON] != 0.0).any():
             raise ScenarioError("safety.filter", "runs on the compiled driver only, for now")
         own_limits = getattr(plant, "honours_limits", False)

@@ -40,6 +40,8 @@ from ppcrl.core.kinds import EXTERNAL, KINDS
 from ppcrl.engine.batch import Batch, has_faults
 from ppcrl.optimal.follower import FUNNEL_MARGIN, _rhs
 
+#: the course command stays this close to the leader's predicted course (rad)
+COURSE_SPAN = 0.5 * math.pi
 #: IPOPT's endings that count as solved
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -78,8 +80,9 @@ def _error(w, z):
 class Solver:
     """One NLP of `Structure`, built once, solved for any follower and time.
 
-    Parameters of a solve: x0 (6,), the slot (3,) and, at the M = H·B + 1 step times
-    τ_j = j dt ahead, the predicted leader position and velocity and ζ (3, M) each.
+    Parameters of a solve: x0 (6,), the slot (3,), the estimated disturbance d̂ (3, m/s,
+    added to the velocity) and, at the M = H·B + 1 substep times τ_j = j h ahead, the
+    predicted leader position and velocity and ζ (3, M) each.
     """
 
     def __init__(self, st: Structure) -> None:
@@ -91,6 +94,7 @@ class Solver:
         U = ca.SX.sym("U", 3, H)
         x0 = ca.SX.sym("x0", 6)
         slot = ca.SX.sym("slot", 3)
+        dist = ca.vertcat(ca.SX.sym("d", 3), ca.SX.zeros(3))
         lp = ca.SX.sym("lp", 3, M)
         lv = ca.SX.sym("lv", 3, M)
         zz = ca.SX.sym("z", 3, M)
@@ -107,10 +111,10 @@ class Solver:
                 w = x[:3] - lp[:, m] - slot
                 e = _error(w, zz[:, m]) if st.funnel else w
                 cost += dt * (ca.sumsqr(e) + ca.sumsqr(vel - lv[:, m]))
-                k1 = _rhs(x, u, eta)
-                k2 = _rhs(x + h * k1, u, eta)
-                k3 = _rhs(x + h * k2, u, eta)
-                k4 = _rhs(x + dt * k3, u, eta)
+                k1 = _rhs(x, u, eta) + dist
+                k2 = _rhs(x + h * k1, u, eta) + dist
+                k3 = _rhs(x + h * k2, u, eta) + dist
+                k4 = _rhs(x + dt * k3, u, eta) + dist
                 x = x + dt / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
             g.append(X[:, b + 1] - x)
         n_eq = 6 * (H + 1)
@@ -120,7 +124,7 @@ class Solver:
                 w = X[:3, b] - lp[:, m] - slot
                 edge = (1.0 - FUNNEL_MARGIN) * zz[:, m]
                 g += [w - edge, -w - edge]
-        p = ca.vertcat(x0, slot, ca.vec(lp), ca.vec(lv), ca.vec(zz))
+        p = ca.vertcat(x0, slot, dist[:3], ca.vec(lp), ca.vec(lv), ca.vec(zz))
         w_all = ca.vertcat(ca.vec(X), ca.vec(U))
         nlp = {"x": w_all, "f": cost, "g": ca.vertcat(*g), "p": p}
         opts = {
@@ -139,12 +143,18 @@ class Solver:
         self.lbx = np.concatenate([np.full(6 * (H + 1), -np.inf), np.tile(lo, H)])
         self.ubx = np.concatenate([np.full(6 * (H + 1), np.inf), np.tile(hi, H)])
 
-    def solve(self, p: np.ndarray, X: np.ndarray, U: np.ndarray):
-        """(X (H+1, 6), U (H, 3), status, iterations, wall s) from the guess X, U."""
+    def solve(self, p: np.ndarray, X: np.ndarray, U: np.ndarray, course: np.ndarray):
+        """(X (H+1, 6), U (H, 3), status, iterations, wall s) from the guess X, U, with
+        each block's ψ* within ±COURSE_SPAN of the leader's predicted course (H,) there
+        (ψ* enters V* through cos and sin only: unbounded, a solve could wind it by 2π)."""
         H = self.st.blocks
         guess = np.concatenate([X.ravel(), U.ravel()])
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
+        lbx[6 * (H + 1) + 1 :: 3] = course - COURSE_SPAN
+        ubx[6 * (H + 1) + 1 :: 3] = course + COURSE_SPAN
+        guess = np.clip(guess, lbx, ubx)
         t0 = time.perf_counter()
-        sol = self.nlp(x0=guess, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        sol = self.nlp(x0=guess, p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         wall = time.perf_counter() - t0
         stats = self.nlp.stats()
         wv = np.asarray(sol["x"]).ravel()
@@ -225,6 +235,10 @@ class Mpc:
                 )
             )
         self.faults = has_faults(batch)
+        #: the disturbance estimate d̂ (3, n) m/s and its gain per interval
+        self.gain = cfg.disturbance_gain
+        self.dhat = np.zeros((3, n))
+        self.ahead: list[np.ndarray | None] = [None] * n
         self.plans: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.solves = np.zeros(n, dtype=np.int64)
         self.fallbacks = np.zeros(n, dtype=np.int64)
@@ -260,20 +274,26 @@ class Mpc:
             mu_inf, rho = P[L.MU_INF, i], P[L.RHO, i]
             z = (P[L.MU0 : L.MU0 + 3, i, None] - mu_inf) * np.exp(-rho * (t + tau)) + mu_inf
             slot = P[L.OFF : L.OFF + 3, i]
-            p = np.concatenate([x0, slot, lp.ravel("F"), lv.ravel("F"), z.ravel("F")])
+            ahead = self.ahead[i]
+            if ahead is not None and self.gain > 0.0:  # offset-free: the last prediction's miss
+                self.dhat[:, i] += self.gain * (x0[:3] - ahead) / (self.every * dt)
+            d = self.dhat[:, i]
+            p = np.concatenate([x0, slot, d, lp.ravel("F"), lv.ravel("F"), z.ravel("F")])
             solver = solver_for(self.structure[i])
             Xg, Ug = self._guess(i, x0, packet, rate)
-            X, U, status, its, wall = solver.solve(p, Xg, Ug)
+            course = packet[4] + rate * self.every * dt * np.arange(self.blocks)
+            X, U, status, its, wall = solver.solve(p, Xg, Ug, course)
             self.solves[i] += 1
             self.iterations[i] += max(its, 0)
             self.walls[i].append(wall)
             self.statuses[i][status] += 1
-            plan = self.plans[i]
             if status in SOLVED and np.isfinite(U).all():
                 self.plans[i] = (X, U)
+                self.ahead[i] = X[1, :3]  # where it predicts to be at the next solve
                 cmd = U[0]
             else:
                 self.fallbacks[i] += 1
+                self.ahead[i] = None
                 if plan is not None:
                     cmd = plan[1][min(1, self.blocks - 1)]
                     self.plans[i] = (

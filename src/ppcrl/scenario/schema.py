@@ -240,6 +240,13 @@ class Mpc(Strict):
     funnel_constraint: bool = Field(
         True, description="the funnel |ω| < ζ as a constraint at the prediction's nodes"
     )
+    disturbance_gain: float = Field(
+        0.3,
+        ge=0,
+        le=1,
+        description="offset-free MPC: each interval the velocity-disturbance estimate d̂ "
+        "moves by this share of the last prediction's position miss / interval (0: none)",
+    )
     max_iter: int = Field(100, ge=1, le=10000, description="IPOPT's iteration limit per solve")
     tol: float = Field(1e-6, gt=0, le=1, description="IPOPT's tolerance")
 
