@@ -28,8 +28,10 @@ def test_run_paper_mpc_holds_the_funnel_and_reports_its_compute(tmp_path: Path) 
     out = tmp_path / "run"
     res = runner.invoke(
         app,
-        ["run", "paper", "--controller", "mpc", "--strict", "--set", "sim.duration=4"]
-        + ["--no-figures", "--no-acmi", "--out", str(out)],
+        [
+            *("run", "paper", "--controller", "mpc", "--strict", "--set", "sim.duration=4"),
+            *("--no-figures", "--no-acmi", "--out", str(out)),
+        ],
     )
     assert res.exit_code == 0, res.output
     assert "verdict: funnel held" in res.output
@@ -65,7 +67,7 @@ def test_mpc_under_faults_sees_what_the_others_see_and_estimates_the_wind() -> N
     held = ppcrl.simulate(load_scenario("paper", wind), controller="mpc").metrics
     assert held["max_funnel_ratio"] < 1.0 and held["mpc"]["fallbacks"] == 0
     # without the disturbance estimate the crosswind pushes it out of the funnel
-    blind = wind + ["controller.mpc.disturbance_gain=0"]
+    blind = [*wind, "controller.mpc.disturbance_gain=0"]
     out = ppcrl.simulate(load_scenario("paper", blind), controller="mpc").metrics
     assert out["max_funnel_ratio"] > 1.0
     # with sensor noise the controller reads its measured position: the run differs
@@ -102,8 +104,8 @@ def test_the_robustness_campaign_can_include_mpc(tmp_path: Path) -> None:
     # one run per setting (30), 0.2 s each: solves at steps 0, 10 and 20
     text = text.replace("runs = 2000", "runs = 30").replace("chunk_size = 250", "chunk_size = 30")
     text = text.replace("[set]\n", '[set]\n"sim.duration" = 0.2\n', 1)
-    for a, b in (("at_s = 1.0", "at_s = 0.05"), ("at_s = 3.0", "at_s = 0.1"), ("at_s = 30.0", "at_s = 0.15")):
-        text = text.replace(a, b)
+    for a, b in (("1.0", "0.05"), ("3.0", "0.1"), ("30.0", "0.15")):  # the switching times
+        text = text.replace(f"at_s = {a}", f"at_s = {b}")
     spec = tmp_path / "robustness-mpc.toml"
     spec.write_text(text)
     run_campaign(spec, tmp_path / "out", workers=1)

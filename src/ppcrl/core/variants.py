@@ -283,7 +283,7 @@ class Variant:
         self.addresses = tuple(addresses[name] for name, _, _ in BY_ADDRESS)
 
 
-def scratch(key: tuple[int, int, bool, bool, bool, bool], RIP: np.ndarray, groups: np.ndarray) -> tuple:
+def scratch(key: tuple[int, ...], RIP: np.ndarray, groups: np.ndarray) -> tuple:
     """The kernel's work arrays for these groups (see `tile.advance_tiles`)."""
     nodes, lanes = key[0], key[1]
     first = RIP[L.R_FIRST]

@@ -35,6 +35,8 @@ class ChunkController(Protocol):
     def before(self, k: int, batch: "Batch") -> None:
         """Set rows EXT_CMD of the batch's P for steps k … k + every − 1."""
         ...
+
+
 #: agents per run group (the unit of cache blocking and of parallel work)
 GROUP_AGENTS = 256
 

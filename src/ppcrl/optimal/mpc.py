@@ -98,7 +98,7 @@ class Solver:
         lp = ca.SX.sym("lp", 3, M)
         lv = ca.SX.sym("lv", 3, M)
         zz = ca.SX.sym("z", 3, M)
-        cost = 0
+        cost = ca.SX(0)
         g = [X[:, 0] - x0]
         h = 0.5 * dt
         for b in range(H):
@@ -221,12 +221,13 @@ class Mpc:
             lo = max(P[L.V_MIN, i], P[L.CMD_V_MIN, i])
             hi = min(P[L.V_MAX, i], P[L.CMD_V_MAX, i])
             pitch = min(P[L.PITCH_MAX, i], P[L.CMD_PITCH_MAX, i])
+            eta = P[L.ETA_NOM : L.ETA_NOM + 3, i]
             self.structure.append(
                 Structure(
                     blocks,
                     self.sub,
                     self.h,
-                    (float(P[L.ETA_NOM, i]), float(P[L.ETA_NOM + 1, i]), float(P[L.ETA_NOM + 2, i])),
+                    (float(eta[0]), float(eta[1]), float(eta[2])),
                     (float(lo), float(hi)),
                     float(pitch),
                     cfg.funnel_constraint,
@@ -265,7 +266,8 @@ class Mpc:
             packet = LS[:, r].copy()
             if self.faults and k > 0:  # what it saw at k − 1, carried on by one step
                 v, psi, th = x0[3], x0[4], x0[5]
-                vel = v * np.array([math.cos(th) * math.cos(psi), math.cos(th) * math.sin(psi), math.sin(th)])
+                ch = math.cos(th)
+                vel = v * np.array([ch * math.cos(psi), ch * math.sin(psi), math.sin(th)])
                 x0[:3] = ACC[L.A_SEEN_POS : L.A_SEEN_POS + 3, i] + dt * vel
                 packet = ACC[L.A_SEEN_LEAD : L.A_SEEN_LEAD + 6, i].copy()
                 packet[:3] = leader_ahead(packet, 0.0, dt, 2)[0][:, 1]
@@ -287,6 +289,7 @@ class Mpc:
             self.iterations[i] += max(its, 0)
             self.walls[i].append(wall)
             self.statuses[i][status] += 1
+            plan = self.plans[i]
             if status in SOLVED and np.isfinite(U).all():
                 self.plans[i] = (X, U)
                 self.ahead[i] = X[1, :3]  # where it predicts to be at the next solve
@@ -348,6 +351,7 @@ class Mpc:
                 statuses.update(self.statuses[c])
             solves = int(self.solves[a : a + n].sum())
             per_step = walls.sum() / max(1, n * (batch.steps + 1)) if walls.size else 0.0
+            ms = 1e3 * walls if walls.size else np.zeros(1)
             out.append(
                 {
                     "horizon_s": self.blocks * self.every * self.dt,
@@ -358,9 +362,9 @@ class Mpc:
                     "iterations_mean": float(self.iterations[a : a + n].sum() / max(1, solves)),
                     "compute": {
                         "per_step_ms": 1e3 * float(per_step),
-                        "per_solve_ms_median": 1e3 * float(np.median(walls)) if walls.size else 0.0,
-                        "per_solve_ms_p99": 1e3 * float(np.percentile(walls, 99)) if walls.size else 0.0,
-                        "per_solve_ms_max": 1e3 * float(walls.max()) if walls.size else 0.0,
+                        "per_solve_ms_median": float(np.median(ms)),
+                        "per_solve_ms_p99": float(np.percentile(ms, 99)),
+                        "per_solve_ms_max": float(ms.max()),
                     },
                 }
             )
