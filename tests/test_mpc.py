@@ -120,3 +120,14 @@ def test_the_robustness_campaign_can_include_mpc(tmp_path: Path) -> None:
     assert (ok.mpc_solves == 4 * 3).all() and ok.mpc_fallbacks.notna().all()
     assert rows[rows.controller == "ppc-rl"].mpc_solves.isna().all()
     assert "mpc" in (tmp_path / "out" / "summary.md").read_text()
+
+
+def test_a_failed_solve_falls_back_and_is_counted() -> None:
+    # one IPOPT iteration cannot solve: every solve falls back (the first ones to the
+    # leader's command, later ones to what a solved plan had left)
+    sc = load_scenario("paper", ["sim.duration=1", "controller.mpc.max_iter=1"])
+    m = ppcrl.simulate(sc, controller="mpc").metrics["mpc"]
+    assert m["solves"] == 4 * 11 and m["fallbacks"] == m["solves"]
+    assert m["statuses"] == {"Maximum_Iterations_Exceeded": 44}
+    ok = ppcrl.simulate(load_scenario("paper", ["sim.duration=1"]), controller="mpc")
+    assert ok.metrics["mpc"]["fallbacks"] == 0

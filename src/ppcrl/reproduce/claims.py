@@ -546,6 +546,12 @@ def optimal(results: dict[str, Any]) -> dict[str, Any]:
         near.append(num[f"{cond}_median_gap_ppc_rl"] <= NEAR_OPTIMAL_PERCENT)
     num["paper_gap_ppc_rl"] = opt["paper"]["formation_gap_percent"]["ppc-rl"]
     num["paper_gap_no_rl"] = opt["paper"]["formation_gap_percent"]["no-rl"]
+    peer = opt.get("mpc")
+    if peer is not None:  # the receding-horizon peer on the same J*
+        for cond in ("clean", "disturbed"):
+            num[f"{cond}_median_gap_mpc"] = peer[cond]["summary"]["mpc"]["gap_percent"]
+            num[f"{cond}_mpc_n"] = peer[cond]["summary"]["n"]
+            num[f"{cond}_mpc_nearer"] = peer[cond]["summary"]["mpc_nearer"]
     verdict = HOLDS if all(near) else PARTLY if any(near) else FAILS
     return _claim(
         "optimal",
@@ -562,7 +568,16 @@ def optimal(results: dict[str, Any]) -> dict[str, Any]:
         f"No-RL, without the learning term, {_fmt(num['clean_median_gap_no_rl'])}% and "
         f"{_fmt(num['disturbed_median_gap_no_rl'])}%; PPC-RL is nearer the optimum than "
         f"No-RL in {num['clean_ppc_rl_nearer']} of {num['clean_n']} clean and "
-        f"{num['disturbed_ppc_rl_nearer']} of {num['disturbed_n']} disturbed seeds",
+        f"{num['disturbed_ppc_rl_nearer']} of {num['disturbed_n']} disturbed seeds"
+        + (
+            f"; the receding-horizon MPC peer is {_fmt(num['clean_median_gap_mpc'])}% above "
+            f"J* clean and {_fmt(num['disturbed_median_gap_mpc'])}% disturbed (medians over "
+            f"the paper scenario and {num['clean_mpc_n'] - 1} seeds; nearer J* than PPC-RL "
+            f"in {num['clean_mpc_nearer']} of {num['clean_mpc_n']} clean and "
+            f"{num['disturbed_mpc_nearer']} of {num['disturbed_mpc_n']} disturbed runs)"
+            if peer is not None
+            else ""
+        ),
     )
 
 

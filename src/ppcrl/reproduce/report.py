@@ -700,6 +700,64 @@ def _optimality(results: dict[str, Any]) -> list[Block]:
         Block("h3", f"Over {opt['clean']['summary']['n']} seeds: the formation's gap (%)"),
         Block("table", header=["condition", "variant", "median", "min", "max"], rows=seed_rows),
         Block("p", f"IPOPT: {status}."),
+        *_peer(opt.get("mpc")),
+    ]
+
+
+def _peer(peer: dict[str, Any] | None) -> list[Block]:
+    """The receding-horizon MPC beside PPC-RL on the same J* (docs/optimality.md)."""
+    if peer is None:
+        return []
+    rows = []
+    for cond in ("clean", "disturbed"):
+        sm = peer[cond]["summary"]
+        for k in ("mpc", "ppc-rl"):
+            d = sm[k]
+            cpu = f"{g(d['compute_per_step_ms'], 3)} ms" if k == "mpc" else "—"
+            rows.append(
+                [
+                    cond,
+                    k,
+                    g(d["gap_percent"], 3),
+                    g(d["cost_integral"]),
+                    g(d["rmse"], 3),
+                    g(d["steady_rmse"], 3),
+                    g(d["worst_max_funnel_ratio"], 3),
+                    g(d["control_energy"], 3),
+                    cpu,
+                ]
+            )
+    c, dd = peer["clean"]["summary"], peer["disturbed"]["summary"]
+    hosts = sorted({r["host"] for cond in ("clean", "disturbed") for r in peer[cond]["runs"]})
+    return [
+        Block("h3", "The peer: receding-horizon MPC (`--controller mpc`)"),
+        Block(
+            "p",
+            "Nonlinear MPC on the engine's model, cost and constraints (docs/optimality.md): "
+            "every 0.1 s a 2 s horizon, the funnel as a constraint, the nominal rates, an "
+            "offset-free disturbance estimate; medians over the paper scenario and the first "
+            f"{peer['seeds']} seeds of each condition ({c['n']} runs each), gaps to the same "
+            f"J*. Fallbacks: {c['mpc']['fallbacks']} of {c['mpc']['solves']} solves clean, "
+            f"{dd['mpc']['fallbacks']} of {dd['mpc']['solves']} disturbed; MPC nearer J* than "
+            f"PPC-RL in {c['mpc_nearer']} of {c['n']} clean and {dd['mpc_nearer']} of "
+            f"{dd['n']} disturbed runs. Compute per step is the formation's solve time per "
+            f"control step, measured on {', '.join(hosts)} when first run (cached).",
+        ),
+        Block(
+            "table",
+            header=[
+                "condition",
+                "kind",
+                "gap %",
+                "J",
+                "RMSE m",
+                "steady m",
+                "worst ω/ζ",
+                "energy",
+                "compute/step",
+            ],
+            rows=rows,
+        ),
     ]
 
 

@@ -241,7 +241,7 @@ class Mpc(Strict):
         True, description="the funnel |ω| < ζ as a constraint at the prediction's nodes"
     )
     disturbance_gain: float = Field(
-        0.3,
+        0.7,
         ge=0,
         le=1,
         description="offset-free MPC: each interval the velocity-disturbance estimate d̂ "
