@@ -736,7 +736,7 @@ def _peer(peer: dict[str, Any] | None) -> list[Block]:
             "Nonlinear MPC on the engine's model, cost and constraints (docs/optimality.md): "
             "every 0.1 s a 2 s horizon, the funnel as a constraint, the nominal rates, an "
             "offset-free disturbance estimate; medians over the paper scenario and the first "
-            f"{peer['seeds']} seeds of each condition ({c['n']} runs each), gaps to the same "
+            f"{c['n'] - 1} seeds of each condition ({c['n']} runs each), gaps to the same "
             f"J*. Fallbacks: {c['mpc']['fallbacks']} of {c['mpc']['solves']} solves clean, "
             f"{dd['mpc']['fallbacks']} of {dd['mpc']['solves']} disturbed; MPC nearer J* than "
             f"PPC-RL in {c['mpc_nearer']} of {c['n']} clean and {dd['mpc_nearer']} of "
