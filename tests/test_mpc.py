@@ -12,6 +12,10 @@ import ppcrl
 from ppcrl.campaign import run_campaign
 from ppcrl.campaign.runner import read_spec_text
 from ppcrl.cli import app
+from ppcrl.core.tile import SMALL_T
+from ppcrl.engine.batch import build_batch, structure_key
+from ppcrl.engine.driver import choose_kernel
+from ppcrl.engine.setup import resolve
 from ppcrl.scenario import load_scenario
 
 runner = CliRunner()
@@ -49,6 +53,10 @@ def test_run_paper_mpc_holds_the_funnel_and_reports_its_compute(tmp_path: Path) 
 
 def test_mpc_is_deterministic_holds_its_command_and_beats_ppc_rl_on_j() -> None:
     sc = load_scenario("paper", ["sim.duration=5"])
+    # its own kernel variant (the external law), apart from the other kinds' batches
+    b = build_batch([resolve(sc, "mpc")])
+    assert choose_kernel(b).key == (7, SMALL_T, False, False, False, True)
+    assert structure_key(resolve(sc, "mpc")) != structure_key(resolve(sc, "no-rl"))
     a, b = (ppcrl.simulate(sc, controller="mpc") for _ in range(2))
     assert _deterministic(a.metrics) == _deterministic(b.metrics)
     np.testing.assert_array_equal(a.log, b.log)

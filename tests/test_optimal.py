@@ -115,8 +115,8 @@ def test_cli_prints_the_gaps_and_refuses_unknown_variants():
     )
     assert res.exit_code == 0, res.output
     assert "Solve_Succeeded" in res.output and "ppc-rl (gap)" in res.output
-    bad = runner.invoke(app, ["optimal", "paper", "--controllers", "ppc-rl,mpc"])
+    bad = runner.invoke(app, ["optimal", "paper", "--controllers", "ppc-rl,bogus"])
     assert bad.exit_code == 2
     assert bad.output.strip() == "error: --controllers: each must be one of " + ", ".join(
-        ("ppc-rl", "no-rl", "no-ppc", "literal")
+        ("ppc-rl", "no-rl", "no-ppc", "literal", "mpc")
     )

@@ -97,7 +97,7 @@ def test_faults_run_on_the_tiles_with_the_same_bits(fault: str) -> None:
     runs = [resolve(_sc("vee-manoeuvre", **{"sim.seed": s, **FAULTS[fault]})) for s in range(3)]
     b = build_batch(runs)
     assert driver.has_faults(b)
-    assert driver.choose_kernel(b).key == (7, tile.SMALL_T, True, False, False)
+    assert driver.choose_kernel(b).key == (7, tile.SMALL_T, True, False, False, False)
     out = _lanes_agree(runs)
     _alone_equals_batched(runs)
     clean = build_batch([resolve(_sc("vee-manoeuvre", **{"sim.seed": 0}))])
@@ -120,10 +120,12 @@ def test_runs_with_faults_are_batched_apart_and_flagged_as_the_kernel_reads_them
 
 def test_the_literal_law_has_its_own_variant() -> None:
     runs = [resolve(_sc("paper", **{"sim.seed": s}), "literal") for s in range(3)]
-    assert driver.choose_kernel(build_batch(runs)).key == (7, tile.SMALL_T, False, True, False)
+    key = driver.choose_kernel(build_batch(runs)).key
+    assert key == (7, tile.SMALL_T, False, True, False, False)
     _lanes_agree(runs)
     faulty = [resolve(_sc("paper", **FAULTS["sensors"]), "literal")] * 2
-    assert driver.choose_kernel(build_batch(faulty)).key == (7, tile.SMALL_T, True, True, False)
+    key = driver.choose_kernel(build_batch(faulty)).key
+    assert key == (7, tile.SMALL_T, True, True, False, False)
     _lanes_agree(faulty)
 
 

@@ -14,8 +14,10 @@ the report's J integrand (`follower.functions`), with the command held over each
 kinds know: its own state (with faults, the position it measured at the previous step,
 carried one step on by its own velocity: the solve's delay), the leader packet (with
 faults the one it last received, carried one step on), the path's course rate, the
-nominal rates η (not η + Δη), no disturbance and no wind. The leader is predicted at
-constant speed, course rate and pitch. Between the nodes the transform e = 2 artanh(q)
+nominal rates η (not η + Δη); the disturbance and the wind only through an offset-free
+estimate d̂ + ḋ̂ τ of a velocity disturbance, corrected each interval by the last
+prediction's position miss (gains `disturbance_gain`, `disturbance_rate_gain`). The
+leader is predicted at constant speed, course rate and pitch. Between the nodes the transform e = 2 artanh(q)
 is continued beyond |q| = 1 − FUNNEL_MARGIN by its second-order Taylor polynomial, so the
 problem is defined everywhere and IPOPT may start outside the funnel.
 
@@ -94,7 +96,7 @@ class Solver:
         U = ca.SX.sym("U", 3, H)
         x0 = ca.SX.sym("x0", 6)
         slot = ca.SX.sym("slot", 3)
-        dist = ca.vertcat(ca.SX.sym("d", 3), ca.SX.zeros(3))
+        d_sym, dd_sym = ca.SX.sym("d", 3), ca.SX.sym("dd", 3)
         lp = ca.SX.sym("lp", 3, M)
         lv = ca.SX.sym("lv", 3, M)
         zz = ca.SX.sym("z", 3, M)
@@ -108,6 +110,8 @@ class Solver:
             )
             for j in range(B):
                 m = b * B + j
+                # the estimated disturbance d̂ + ḋ̂ τ, held over the substep at its middle
+                dist = ca.vertcat(d_sym + dd_sym * ((m + 0.5) * dt), ca.SX.zeros(3))
                 w = x[:3] - lp[:, m] - slot
                 e = _error(w, zz[:, m]) if st.funnel else w
                 cost += dt * (ca.sumsqr(e) + ca.sumsqr(vel - lv[:, m]))
@@ -124,7 +128,7 @@ class Solver:
                 w = X[:3, b] - lp[:, m] - slot
                 edge = (1.0 - FUNNEL_MARGIN) * zz[:, m]
                 g += [w - edge, -w - edge]
-        p = ca.vertcat(x0, slot, dist[:3], ca.vec(lp), ca.vec(lv), ca.vec(zz))
+        p = ca.vertcat(x0, slot, d_sym, dd_sym, ca.vec(lp), ca.vec(lv), ca.vec(zz))
         w_all = ca.vertcat(ca.vec(X), ca.vec(U))
         nlp = {"x": w_all, "f": cost, "g": ca.vertcat(*g), "p": p}
         opts = {
@@ -238,7 +242,9 @@ class Mpc:
         self.faults = has_faults(batch)
         #: the disturbance estimate d̂ (3, n) m/s and its gain per interval
         self.gain = cfg.disturbance_gain
+        self.rate_gain = cfg.disturbance_rate_gain
         self.dhat = np.zeros((3, n))
+        self.ddhat = np.zeros((3, n))
         self.ahead: list[np.ndarray | None] = [None] * n
         self.plans: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.solves = np.zeros(n, dtype=np.int64)
@@ -277,10 +283,14 @@ class Mpc:
             z = (P[L.MU0 : L.MU0 + 3, i, None] - mu_inf) * np.exp(-rho * (t + tau)) + mu_inf
             slot = P[L.OFF : L.OFF + 3, i]
             ahead = self.ahead[i]
-            if ahead is not None and self.gain > 0.0:  # offset-free: the last prediction's miss
-                self.dhat[:, i] += self.gain * (x0[:3] - ahead) / (self.every * dt)
-            d = self.dhat[:, i]
-            p = np.concatenate([x0, slot, d, lp.ravel("F"), lv.ravel("F"), z.ravel("F")])
+            T = self.every * dt
+            self.dhat[:, i] += self.ddhat[:, i] * T  # the ramp carried to now
+            if ahead is not None:  # offset-free: the last prediction's miss corrects both
+                miss = x0[:3] - ahead
+                self.dhat[:, i] += self.gain * miss / T
+                self.ddhat[:, i] += self.rate_gain * miss / (T * T)
+            d, dd = self.dhat[:, i], self.ddhat[:, i]
+            p = np.concatenate([x0, slot, d, dd, lp.ravel("F"), lv.ravel("F"), z.ravel("F")])
             solver = solver_for(self.structure[i])
             Xg, Ug = self._guess(i, x0, packet, rate)
             course = packet[4] + rate * self.every * dt * np.arange(self.blocks)

@@ -29,7 +29,7 @@ MAX_SEEDS = 20
 #: the seeds of each condition the kind mpc flies (a 60 s mpc run costs 20–60 s here)
 MPC_SEEDS = 5
 #: bump when the kind mpc or what is recorded of it changes
-MPC_VERSION = 1
+MPC_VERSION = 2
 #: what the peer section records of a run (and the kind mpc's solves)
 PEER_METRICS = ("cost_integral", "rmse", "steady_rmse", "max_funnel_ratio", "control_energy")
 COST = (

@@ -247,6 +247,13 @@ class Mpc(Strict):
         description="offset-free MPC: each interval the velocity-disturbance estimate d̂ "
         "moves by this share of the last prediction's position miss / interval (0: none)",
     )
+    disturbance_rate_gain: float = Field(
+        0.3,
+        ge=0,
+        le=1,
+        description="and its rate ḋ̂ (the prediction uses d̂ + ḋ̂ τ) by this share of the "
+        "miss / interval² (0: a constant disturbance)",
+    )
     max_iter: int = Field(100, ge=1, le=10000, description="IPOPT's iteration limit per solve")
     tol: float = Field(1e-6, gt=0, le=1, description="IPOPT's tolerance")
 
