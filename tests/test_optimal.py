@@ -120,3 +120,12 @@ def test_cli_prints_the_gaps_and_refuses_unknown_variants():
     assert bad.output.strip() == "error: --controllers: each must be one of " + ", ".join(
         ("ppc-rl", "no-rl", "no-ppc", "literal", "mpc")
     )
+
+
+def test_the_cache_key_of_the_optimum_ignores_the_mpc_peers_settings():
+    from ppcrl.optimal.study import problem_text
+
+    base = problem_text(load_scenario("paper"))
+    assert base == problem_text(load_scenario("paper", ["controller.mpc.horizon_s=1.0"]))
+    assert base != problem_text(load_scenario("paper", ["sim.seed=3"]))
+    assert base != problem_text(load_scenario("paper", ["controller.k_a=1.2"]))

@@ -17,9 +17,10 @@ faults the one it last received, carried one step on), the path's course rate, t
 nominal rates η (not η + Δη); the disturbance and the wind only through an offset-free
 estimate d̂ + ḋ̂ τ of a velocity disturbance, corrected each interval by the last
 prediction's position miss (gains `disturbance_gain`, `disturbance_rate_gain`). The
-leader is predicted at constant speed, course rate and pitch. Between the nodes the transform e = 2 artanh(q)
-is continued beyond |q| = 1 − FUNNEL_MARGIN by its second-order Taylor polynomial, so the
-problem is defined everywhere and IPOPT may start outside the funnel.
+leader is predicted at constant speed, course rate and pitch. Between the nodes the
+transform e = 2 artanh(q) is continued beyond |q| = 1 − FUNNEL_MARGIN by its second-order
+Taylor polynomial, so the problem is defined everywhere and IPOPT may start outside the
+funnel.
 
 A solve warm-starts from the previous plan shifted one block. When IPOPT does not end
 "Solve_Succeeded" or "Solved_To_Acceptable_Level", the follower flies the next block of

@@ -5,9 +5,10 @@ scenario clean and disturbed and on the first `MPC_SEEDS` seeds of each conditio
 and gap on the same J*, accuracy, energy, funnel and compute per step beside PPC-RL's.
 
 Each scenario's answer is cached in the user's cache folder
-(``$XDG_CACHE_HOME/ppcrl/optimal/<digest>.json``) under a digest of its full TOML, the
-variants, the starts and `VERSION`, so a second reproduction reuses the solves; change any
-of them and it solves again.
+(``$XDG_CACHE_HOME/ppcrl/optimal/<digest>.json``) under a digest of its fields (all but
+`controller.mpc`, `problem_text`), the variants, the starts and `VERSION`, so a second
+reproduction reuses the solves; change any of them (a new schema field included) and it
+solves again. The kind mpc's runs are cached the same way, under the full TOML.
 """
 
 import hashlib
@@ -44,9 +45,16 @@ def cache_dir() -> Path:
     return cache_root() / "ppcrl" / "optimal"
 
 
+def problem_text(sc: Scenario) -> str:
+    """What the optimum of a scenario depends on, as text: every field but the kind mpc's
+    settings (`controller.mpc`), so tuning the peer does not re-solve J*."""
+    fields = sc.model_dump(exclude={"controller": {"mpc"}})
+    return json.dumps(fields, sort_keys=True, default=str)
+
+
 def solved(sc: Scenario, starts: tuple[str, ...]) -> dict[str, Any]:
     """`to_dict(gaps(sc, starts=starts))`, from the cache when it holds it."""
-    key = f"{VERSION}\n{VARIANTS}\n{starts}\n{scenario_toml(sc)}".encode()
+    key = f"{VERSION}\n{VARIANTS}\n{starts}\n{problem_text(sc)}".encode()
     path = cache_dir() / f"{hashlib.sha256(key).hexdigest()[:32]}.json"
     if path.is_file():
         return json.loads(path.read_text(encoding="utf-8"))
