@@ -27,11 +27,8 @@ from ppcrl.optimal.study import solved
 from ppcrl.reproduce.study import DISTURBED, StudyPlan, seeded_overrides
 from ppcrl.scenario import load_scenario
 
-WEIGHTS = {  # the paper's per-UAV initial weights (scenarios/paper.toml)
-    "critic": [[0.8, 0.8, 0.8, 0.7, 0.7, 0.7, 0.7], [0.7, 0.7, 0.7, 0.7, 0.7, 0.75, 0.75]]
-    + [[0.6] * 7, [0.55] * 7],
-    "actor": [[0.45] * 7, [0.6] * 7, [0.7] * 7, [0.85] * 7],
-}
+#: the paper's per-UAV initial actor weights (scenarios/paper.toml)
+ACTOR_W0 = ([0.45] * 7, [0.6] * 7, [0.7] * 7, [0.85] * 7)
 
 
 def scenario(ov: dict[str, Any], extra: dict[str, Any]):
@@ -48,7 +45,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--episodes", type=int, default=5)
     args = ap.parse_args()
-    plan = StudyPlan.full() if hasattr(StudyPlan, "full") else StudyPlan()
+    plan = StudyPlan.full()
     seeds = [seeded_overrides(plan, s) for s in plan.seeds[: args.seeds]]
     print("| condition | attempt | median gap to J* | beats PPC-RL | funnel held | n |")
     print("|---|---|--:|--:|--:|--:|")
@@ -70,7 +67,7 @@ def main() -> None:
                     {
                         **ov,
                         **{
-                            f"followers.uavs.{i}.actor_w0": [w * m for w in WEIGHTS["actor"][i]]
+                            f"followers.uavs.{i}.actor_w0": [w * m for w in ACTOR_W0[i]]
                             for i in range(4)
                         },
                     },
@@ -105,9 +102,8 @@ def main() -> None:
             gap = [100.0 * (j - s) / s for j, s in zip(J, star, strict=True)]
             beats = sum(j < b for j, b in zip(J, ship, strict=True))
             held = sum(r.metrics["funnel_violations"] == 0 for r in res)
-            print(
-                f"| {cond} | {name} | {statistics.median(gap):.1f}% | {beats} | {held} | {len(res)} |"
-            )
+            med = statistics.median(gap)
+            print(f"| {cond} | {name} | {med:.1f}% | {beats} | {held} | {len(res)} |")
 
 
 if __name__ == "__main__":
