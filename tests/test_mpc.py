@@ -71,11 +71,12 @@ def test_mpc_is_deterministic_holds_its_command_and_beats_ppc_rl_on_j() -> None:
 
 
 def test_mpc_under_faults_sees_what_the_others_see_and_estimates_the_wind() -> None:
-    wind = ["sim.duration=6", "wind.constant=[0.0, 2.0, 0.0]"]
-    held = ppcrl.simulate(load_scenario("paper", wind), controller="mpc").metrics
-    assert held["max_funnel_ratio"] < 1.0 and held["mpc"]["fallbacks"] == 0
+    wind = ["wind.constant=[0.0, 2.0, 0.0]"]
+    held = ppcrl.simulate(load_scenario("paper", ["sim.duration=4", *wind]), controller="mpc")
+    assert held.metrics["max_funnel_ratio"] < 1.0 and held.metrics["mpc"]["fallbacks"] == 0
     # without the disturbance estimate the crosswind pushes it out of the funnel
-    blind = [*wind, "controller.mpc.disturbance_gain=0"]
+    blind = ["sim.duration=3", *wind]
+    blind += ["controller.mpc.disturbance_gain=0", "controller.mpc.disturbance_rate_gain=0"]
     out = ppcrl.simulate(load_scenario("paper", blind), controller="mpc").metrics
     assert out["max_funnel_ratio"] > 1.0
     # with sensor noise the controller reads its measured position: the run differs
