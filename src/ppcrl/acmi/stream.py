@@ -14,6 +14,9 @@ import numpy as np
 import numpy.typing as npt
 
 from ppcrl.acmi.writer import (
+    DATA_SOURCE,
+    REFERENCE_TIME,
+    TITLE,
     AcmiEvent,
     AcmiObject,
     _check_text,
@@ -57,9 +60,9 @@ class AcmiStream:
         origin_lat_deg: float,
         origin_lon_deg: float,
         origin_alt_m: float,
-        reference_time: str = "2026-05-25T00:00:00Z",
-        title: str = "ppcrl run",
-        data_source: str = "ppcrl",
+        reference_time: str = REFERENCE_TIME,
+        title: str = TITLE,
+        data_source: str = DATA_SOURCE,
     ) -> None:
         objects = tuple(objects)
         _validate_meta(objects, origin_lat_deg, origin_lon_deg, origin_alt_m, reference_time)

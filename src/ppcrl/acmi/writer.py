@@ -43,6 +43,11 @@ EVENT_KINDS = (
 )
 """Event types of the global object."""
 
+#: the header's defaults (the offline writer's and the live stream's)
+REFERENCE_TIME = "2026-05-25T00:00:00Z"
+TITLE = "ppcrl run"
+DATA_SOURCE = "ppcrl"
+
 _ISO_UTC = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}(\.\d+)?Z$")
 
 
@@ -108,9 +113,9 @@ def write_acmi(
     origin_lat_deg: float,
     origin_lon_deg: float,
     origin_alt_m: float,
-    reference_time: str = "2026-05-25T00:00:00Z",
-    title: str = "ppcrl run",
-    data_source: str = "ppcrl",
+    reference_time: str = REFERENCE_TIME,
+    title: str = TITLE,
+    data_source: str = DATA_SOURCE,
     events: Sequence[AcmiEvent] = (),
     compress: bool = False,
 ) -> Path:

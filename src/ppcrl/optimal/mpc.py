@@ -39,7 +39,6 @@ import casadi as ca
 import numpy as np
 
 from ppcrl.core import layout as L
-from ppcrl.core.kinds import EXTERNAL, KINDS
 from ppcrl.engine.batch import Batch, has_faults
 from ppcrl.optimal.follower import FUNNEL_MARGIN, _rhs
 
@@ -253,8 +252,6 @@ class Mpc:
         self.iterations = np.zeros(n, dtype=np.int64)
         self.walls: list[list[float]] = [[] for _ in range(n)]
         self.statuses: list[Counter] = [Counter() for _ in range(n)]
-        if not np.isin(batch.params.IP[L.KIND], [KINDS[k] for k in EXTERNAL]).all():
-            raise ValueError("every run of an mpc batch must be of kind mpc")
 
     def before(self, k: int, batch: Batch) -> None:
         """Solve each flying follower's problem at step k; its first block's command into
