@@ -8,7 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from ppcrl.views3d import plot_trajectories_png, write_trajectories_html
+from ppcrl.viewer import POINT_BUDGET, write_trajectories_html
+from ppcrl.views3d import plot_trajectories_png
 
 
 def _swarm(m: int, steps: int = 301, seed: int = 0):
@@ -21,8 +22,11 @@ def _swarm(m: int, steps: int = 301, seed: int = 0):
     return t, lead[:, None, :] + off[None], [f"UAV{k}" for k in range(m)]
 
 
-def _plotly_json_calls(html: str) -> str:
-    return html[html.index("Plotly.newPlot(") :]
+def _data(html: str) -> dict:
+    """The view's data: the JSON inside its <script id="data">."""
+    m = re.search(r'<script id="data" type="application/json">(.*?)</script>', html, re.S)
+    assert m is not None
+    return json.loads(m.group(1))
 
 
 def test_png_written_and_non_trivial(tmp_path):
@@ -58,40 +62,90 @@ def test_html_self_contained_with_slider_and_frames(tmp_path):
         tmp_path / "traj.html", t=t, positions=pos, names=names, max_frames=50
     )
     html = out.read_text(encoding="utf-8")
-    assert "Plotly" in html and "Plotly.addFrames" in html
-    assert not re.search(r"<script[^>]*src=[\"']?https?:", html)
-    assert '"sliders"' in html
-    frames = re.findall(r'"name":"f\d+"', html)
-    assert len(set(frames)) == 50
-    assert "UAV3" in html and "UAV0 (leader)" in html
-    assert "East (m)" in html and "North (m)" in html and "Up (m)" in html
-    assert "evenly thinned" not in html
+    assert not re.search(r"<(script|link|img)[^>]*(src|href)=", html)  # nothing fetched
+    data = _data(html)
+    assert len(data["frames"]) == 50 and data["frames"][0] == 0
+    assert data["frames"][-1] == len(data["t"]) - 1 and data["t"][-1] == 30.0
+    assert [tr["name"] for tr in data["traces"]] == [*names[1:], "UAV0 (leader)"]
+    assert 'id="slider"' in html and 'id="play"' in html
+    assert '"East", "North", "Up"' in html
+    assert "evenly thinned" not in data["title"]
 
 
-def test_html_thins_1000_uavs_and_frames(tmp_path):
+def test_html_positions_are_the_logged_ones_east_north_up(tmp_path):
+    t, pos, names = _swarm(3, steps=101)
+    data = _data(
+        write_trajectories_html(tmp_path / "v.html", t=t, positions=pos, names=names).read_text()
+    )
+    assert data["t"] == list(np.round(t, 3))  # 101 samples: none thinned
+    p = np.array(data["traces"][0]["p"]).reshape(-1, 3)  # UAV1, east/north/up
+    np.testing.assert_allclose(p, pos[:, 1][:, [1, 0, 2]], atol=0.005)
+    lead = np.array(data["traces"][-1]["p"]).reshape(-1, 3)
+    np.testing.assert_allclose(lead, pos[:, 0][:, [1, 0, 2]], atol=0.005)
+    lo = np.array(data["lo"])
+    np.testing.assert_allclose(lo, np.nanmin(pos[:, :, [1, 0, 2]], axis=(0, 1)))
+
+
+def test_html_thins_1000_uavs_within_its_budget(tmp_path):
     t, pos, names = _swarm(1001, steps=600)
     out = write_trajectories_html(
         tmp_path / "big.html", t=t, positions=pos, names=names, max_uavs=300, max_frames=200
     )
     html = out.read_text(encoding="utf-8")
-    assert not re.search(r"<script[^>]*src=[\"']?https?:", html)
-    assert "showing 300 of 1000, evenly thinned" in html
-    assert len(set(re.findall(r'"name":"f\d+"', html))) == 200
-    text = re.search(r'"name":"followers now","text":(\[[^\]]*\])', _plotly_json_calls(html))
-    assert text is not None and len(json.loads(text.group(1))) == 300
+    data = _data(html)
+    assert "showing 300 of 1000, evenly thinned" in data["title"]
+    assert len(data["traces"]) == 301
+    rows = len(data["t"])  # 301 traces share the budget: fewer samples, every one a frame
+    assert rows == POINT_BUDGET // 301 and data["frames"] == list(range(rows))
+    assert sum(len(tr["p"]) // 3 for tr in data["traces"]) <= POINT_BUDGET
+    assert {tr["group"] for tr in data["traces"][:-1]} == {"followers"}  # one legend entry
+    assert out.stat().st_size < 1_000_000
     assert [p.name for p in tmp_path.iterdir()] == ["big.html"]
 
 
+def test_html_funnel_tubes_are_the_slot_and_its_half_widths(tmp_path):
+    t, pos, names = _swarm(3, steps=101)
+    ref = pos + 0.5  # slots half a metre off
+    zeta = np.broadcast_to(np.array([1.0, 2.0, 3.0]) * (1 + t)[:, None, None], pos.shape).copy()
+    ref[:, 0], zeta[:, 0] = np.nan, np.nan  # the leader has none
+    data = _data(
+        write_trajectories_html(
+            tmp_path / "v.html", t=t, positions=pos, names=names, references=ref, funnels=zeta
+        ).read_text()
+    )
+    assert [tb["group"] for tb in data["tubes"]] == names[1:] and data["tubes_on"]
+    c = np.array(data["tubes"][1]["c"]).reshape(-1, 3)
+    h = np.array(data["tubes"][1]["h"]).reshape(-1, 3)
+    np.testing.assert_allclose(c, ref[:, 2][:, [1, 0, 2]], atol=0.005)  # 101 ≤ rings: all
+    np.testing.assert_allclose(h, zeta[:, 2][:, [1, 0, 2]], atol=0.0005)
+    with pytest.raises(ValueError, match="give both or neither"):
+        write_trajectories_html(tmp_path / "x.html", t=t, positions=pos, names=names, funnels=zeta)
+    with pytest.raises(ValueError, match="funnels must be ≥ 0"):
+        write_trajectories_html(
+            tmp_path / "x.html", t=t, positions=pos, names=names, references=ref, funnels=-zeta
+        )
+    assert not (tmp_path / "x.html").exists()
+
+
+def test_html_cannot_be_closed_early_by_a_name(tmp_path):
+    t, pos, names = _swarm(2)
+    names = ["</script><b>lead", "UAV & 1"]
+    html = write_trajectories_html(tmp_path / "v.html", t=t, positions=pos, names=names)
+    text = html.read_text()
+    assert _data(text)["traces"][-1]["name"] == "</script><b>lead (leader)"
+    assert text.count("</script>") == 2  # the data's and the code's
+
+
 def test_thinning_is_even_and_keeps_the_ends():
-    from ppcrl.views3d import _prepare
+    from ppcrl.trajectories import prepare
 
     t, pos, names = _swarm(1001, steps=3)
-    _, _, leader, shown, n_followers = _prepare(t, pos, names, 0, 300)
+    _, _, leader, shown, n_followers = prepare(t, pos, names, 0, 300)
     assert (leader, n_followers, len(shown), len(set(shown))) == (0, 1000, 300, 300)
     assert shown[0] == 1 and shown[-1] == 1000 and 0 not in shown
     gaps = np.diff(shown)
     assert gaps.min() >= 3 and gaps.max() <= 4
-    _, _, _, shown, _ = _prepare(t, pos[:, :20], names[:20], 7, 300)
+    _, _, _, shown, _ = prepare(t, pos[:, :20], names[:20], 7, 300)
     assert shown == [j for j in range(20) if j != 7]
 
 
@@ -101,17 +155,16 @@ def test_an_absent_uav_is_a_gap_not_an_error(tmp_path):
     png = plot_trajectories_png(tmp_path / "lost.png", t=t, positions=pos, names=names)
     html = write_trajectories_html(tmp_path / "lost.html", t=t, positions=pos, names=names)
     assert png.stat().st_size > 10_000
-    assert "NaN" not in _plotly_json_calls(html.read_text()) and "null" in html.read_text()
+    p = _data(html.read_text())["traces"][1]["p"]
+    assert None not in p[: 40 * 3] and set(p[40 * 3 :]) == {None}
     pos[10, 0, :] = np.nan  # the leader must be there throughout
     with pytest.raises(ValueError, match="leader must be present"):
         plot_trajectories_png(tmp_path / "x.png", t=t, positions=pos, names=names)
 
 
-def test_html_names_each_follower_with_hover_and_fills_the_page(tmp_path):
+def test_html_names_each_follower_and_fills_the_page(tmp_path):
     t, pos, names = _swarm(5)
     html = write_trajectories_html(tmp_path / "v.html", t=t, positions=pos, names=names)
-    calls = _plotly_json_calls(html.read_text())
-    for name in names[1:]:
-        assert f'"name":"{name}"' in calls
-    assert calls.count("north %{y} m") == 4  # hover on every follower's trace
-    assert '"aspectmode":"data"' in calls and "100vh" in html.read_text()
+    data = _data(html.read_text())
+    assert {tr["group"] for tr in data["traces"]} == {*names[1:], "leader"}
+    assert "100vh" in html.read_text() and "function hover(" in html.read_text()

@@ -16,7 +16,15 @@ def printable(text: str) -> str:
 
 
 class ScenarioError(PpcrlError, ValueError):
-    """Invalid scenario, override or option. ``str(err)`` is one line: 'field: rule'."""
+    """Invalid scenario, override or option. ``str(err)`` is one line: 'field: rule'.
+
+    Parameters
+    ----------
+    field : str
+        The field, option or file at fault (e.g. 'funnel.rho', '--out').
+    rule : str
+        The rule it breaks, as a reader should see it.
+    """
 
     def __init__(self, field: str, rule: str) -> None:
         self.field = printable(field)

@@ -50,11 +50,26 @@ def unit(column: str) -> str:
 
 @dataclass(repr=False)
 class Result:
-    """One simulated run.
+    """One simulated run (made by `simulate`, or read back by `load_run`).
 
-    metrics: the metrics.json dict (see `ppcrl.metrics`).
-    log: (T, n_vars, M) follower samples every `log_every` steps, rows named by `var_names`,
-         or None when logging was off; leader_log: (T, 6) leader x, y, z, v, ψ, θ.
+    Parameters
+    ----------
+    resolved : Resolved
+        The scenario as it ran (`ppcrl.engine.setup.resolve`): controller kind, follower
+        count M, RBF centres, the scenario itself.
+    metrics : dict
+        The metrics.json dict (see `ppcrl.metrics`).
+    log : ndarray, shape (T, n_vars, M), or None
+        Follower samples every `log_every` steps, rows named by `var_names` (units:
+        `UNITS`); None when logging was off.
+    leader_log : ndarray, shape (T, 6), or None
+        The leader's x, y, z (m), v (m/s), ψ, θ (rad) at the same samples.
+    dt : float
+        The integration step (s).
+    log_every : int
+        Steps between samples (0: none logged).
+    plant_log : dict of str to ndarray, shape (T, M)
+        What a 6-DOF plant logged (see below); empty for the first-order model.
     """
 
     resolved: "Resolved"
@@ -80,14 +95,18 @@ class Result:
 
     @property
     def scenario(self):
+        """The `Scenario` that ran (its controller kind included)."""
         return self.resolved.scenario
 
     @property
     def nodes(self) -> int:
+        """RBF nodes per follower (the actor's and the critic's weights each)."""
         return int(self.resolved.centres.shape[0])
 
     @property
     def var_names(self) -> tuple[str, ...]:
+        """The names of `log`'s rows: `ppcrl.core.layout.LOG_NAMES_FIXED`, then the actor's
+        weights wa_1 … and the critic's wc_1 … (one per node)."""
         n = self.nodes
         return (
             *L.LOG_NAMES_FIXED,
@@ -222,18 +241,16 @@ class Result:
         dth = self.series("theta") - self.leader("theta")[:, None]
         return {"dv": dv, "dpsi": dpsi, "dtheta": dth}
 
-    def to_pandas(self) -> "pd.DataFrame":
-        """The time series as a long table.
+    def columns(self) -> dict[str, np.ndarray]:
+        """The time series as named columns of a long table (what `to_pandas` holds).
 
         Returns
         -------
-        pandas.DataFrame
-            One row per (finite sample, UAV): t (s), uav (from 1), every logged variable,
-            a 6-DOF plant's columns (`plant_log`) and the leader's (leader_x …); units in
-            `UNITS` (`unit(column)`).
+        dict of str to ndarray
+            Each (N,), N = finite samples × UAVs, one row per (sample, UAV): t (s), uav
+            (from 1), every logged variable, a 6-DOF plant's columns (`plant_log`) and the
+            leader's (leader_x …); units in `UNITS` (`unit(column)`).
         """
-        import pandas as pd
-
         if self.log is None or self.leader_log is None:
             raise ValueError("this result has no time series (run with log_every > 0)")
         keep = self.finite
@@ -250,7 +267,19 @@ class Result:
             cols[name] = arr[keep].reshape(-1)
         for j, name in enumerate(LEADER_NAMES):
             cols[f"leader_{name}"] = np.repeat(leader_log[keep, j], m)
-        return pd.DataFrame(cols)
+        return cols
+
+    def to_pandas(self) -> "pd.DataFrame":
+        """The time series as a long table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            `columns()`: one row per (finite sample, UAV).
+        """
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())
 
     def plot(self) -> dict[str, "Figure"]:
         """The paper-style figures (analogues of Figs 3–7); nothing is written.

@@ -31,17 +31,17 @@ def _clean(obj: Any) -> Any:
 
 
 def write_timeseries(res: Result, path: Path) -> None:
-    """timeseries.parquet: `res.to_pandas()`, each column's unit in the file's metadata
-    (key "units", a JSON object column → unit; read with pyarrow's schema.metadata)."""
+    """timeseries.parquet: `res.columns()` (the table `res.to_pandas()` holds), each
+    column's unit in the file's metadata (key "units", a JSON object column → unit; read
+    with pyarrow's schema.metadata)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     from ppcrl.result import unit
 
-    table = pa.Table.from_pandas(res.to_pandas(), preserve_index=False)
+    table = pa.table(res.columns())
     units = {c: unit(c) for c in table.column_names}
-    meta = {**(table.schema.metadata or {}), b"units": json.dumps(units).encode()}
-    pq.write_table(table.replace_schema_metadata(meta), path)
+    pq.write_table(table.replace_schema_metadata({b"units": json.dumps(units).encode()}), path)
 
 
 #: above this many followers the per-UAV metrics go to per_uav.parquet, not metrics.json
@@ -140,15 +140,28 @@ def write_acmi_file(res: Result, path: Path, rate_hz: float, compress: bool) -> 
 
 
 def write_views(res: Result, out: Path) -> None:
-    from ppcrl.views3d import plot_trajectories_png, write_trajectories_html
+    """figures/trajectories_3d.png and trajectories_3d.html (with each follower's funnel
+    around its slot, the slot being the position less the true error ω)."""
+    from ppcrl.viewer import write_trajectories_html
+    from ppcrl.views3d import plot_trajectories_png
 
     keep = res.drawable()
     lead = np.column_stack([res.leader(c) for c in ("x", "y", "z")])
-    pos = np.concatenate(
-        [lead[:, None, :], np.stack([res.series(c) for c in ("x", "y", "z")], axis=-1)], axis=1
-    )[keep]
+    own = np.stack([res.series(c) for c in ("x", "y", "z")], axis=-1)
+    omega = np.stack([res.series(f"omega_{c}") for c in ("x", "y", "z")], axis=-1)
+    zeta = np.stack([res.series(f"zeta_{c}") for c in ("x", "y", "z")], axis=-1)
+    none = np.full_like(lead[:, None, :], np.nan)
+    pos = np.concatenate([lead[:, None, :], own], axis=1)[keep]
+    refs = np.concatenate([none, own - omega], axis=1)[keep]
+    funnels = np.concatenate([none, zeta], axis=1)[keep]
     names = ["virtual", *(f"UAV {i + 1}" for i in range(pos.shape[1] - 1))]
-    plot_trajectories_png(
-        out / "figures" / "trajectories_3d.png", t=res.t[keep], positions=pos, names=names
+    t = res.t[keep]
+    plot_trajectories_png(out / "figures" / "trajectories_3d.png", t=t, positions=pos, names=names)
+    write_trajectories_html(
+        out / "trajectories_3d.html",
+        t=t,
+        positions=pos,
+        names=names,
+        references=refs,
+        funnels=funnels,
     )
-    write_trajectories_html(out / "trajectories_3d.html", t=res.t[keep], positions=pos, names=names)

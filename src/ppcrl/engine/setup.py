@@ -128,15 +128,25 @@ def _check_separation(
         )
 
 
+#: formations of up to this many points are checked pair by pair (no k-d tree to import)
+BRUTE_MAX = 256
+
+
 def _closest(
     points: np.ndarray, reach: np.ndarray, d: float
 ) -> tuple[int, int, float, float] | None:
     """The pair i < j of points (n, 3) with the least room |p_i − p_j| − reach_i − reach_j
-    when that is below d, as (i, j, distance, room); else None. A k-d tree finds the
-    candidates, so large formations cost O(n log n)."""
-    from scipy.spatial import cKDTree
+    when that is below d, as (i, j, distance, room); else None. Up to BRUTE_MAX points
+    every pair is tried; above, a k-d tree finds the candidates (O(n log n))."""
+    n = points.shape[0]
+    if n <= BRUTE_MAX:
+        i, j = np.triu_indices(n, 1)
+        close = np.column_stack([i, j])
+    else:
+        from scipy.spatial import cKDTree
 
-    close = cKDTree(points).query_pairs(d + 2.0 * float(reach.max()), output_type="ndarray")
+        close = cKDTree(points).query_pairs(d + 2.0 * float(reach.max()), output_type="ndarray")
+        close = close[np.lexsort((close[:, 1], close[:, 0]))]  # ties: the first pair, as above
     if not close.size:
         return None
     gap = np.linalg.norm(points[close[:, 0]] - points[close[:, 1]], axis=-1)

@@ -433,6 +433,7 @@ def gains(results: dict[str, Any]) -> dict[str, Any]:
 
 def stable(results: dict[str, Any]) -> dict[str, Any]:
     rows = results["table2"]["cases"]
+    violating: list[str] = [c["case"] for c in rows if not c["meets_condition_24"]]
     num = {
         "diverged": sum(int(c["nominal"]["diverged"]) + c["seeds"]["diverged_runs"] for c in rows),
         "not_converged": sum(c["seeds"]["error_not_converged"] for c in rows),
@@ -446,11 +447,11 @@ def stable(results: dict[str, Any]) -> dict[str, Any]:
             + c["seeds"]["convergence_time_s"]["n_missing"]
             for c in rows
         ),
-        "violating_24": [c["case"] for c in rows if not c["meets_condition_24"]],
+        "violating_24": violating,
     }
     verdict = FAILS if num["diverged"] else PARTLY if num["not_converged"] else HOLDS
     ev = (
-        f"{num['runs']} runs over the four gain cases ({', '.join(num['violating_24'])} "
+        f"{num['runs']} runs over the four gain cases ({', '.join(violating)} "
         f"break condition (24)): {num['diverged']} diverged, {num['not_converged']} did "
         f"not bring every error within μ∞, {num['runs_with_violations']} left the funnel "
         f"at some time"

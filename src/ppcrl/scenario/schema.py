@@ -669,6 +669,20 @@ class Derived(dict):
 
 
 class Scenario(Strict):
+    """A whole scenario: what `load_scenario` returns and `simulate` flies.
+
+    Parameters
+    ----------
+    name, description : str
+        Shown in tables, files and Tacview.
+    sim, leader, autopilot, funnel, controller, envelope, disturbance, wind, sensors, \
+navigation, link, actuators, plant, faults, origin, safety, formation, communication : model
+        One per TOML table, each optional (defaults: `ppcrl scenario show --annotated`
+        prints every field with its unit and frame; `ppcrl scenario schema` the JSON Schema).
+    followers : Followers
+        The followers, listed (`uavs`) or as a pattern (required).
+    """
+
     #: the resolved run per controller kind (`ppcrl.engine.setup.resolve` fills it)
     _resolved: Derived = PrivateAttr(default_factory=Derived)
     name: Text = Field("custom", description="shown in tables, files and Tacview")
