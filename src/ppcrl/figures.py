@@ -1,5 +1,6 @@
 """Paper-style figures of one run (analogues of Figs 3–7), matplotlib without pyplot state."""
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -125,26 +126,33 @@ def _per_uav(res: "Result", name: str, label: str, title: str, log: bool = False
     return _finish(fig)
 
 
-def run_figures(res: "Result") -> dict[str, Figure]:
-    """The paper-style figures of one run, by file stem (fig3_position_errors …
-    fig7_adaptive): matplotlib Figures, drawn without pyplot and written nowhere."""
+FIGURES = {
+    "fig3_position_errors": fig3_position_errors,
+    "fig4_attitude_errors": fig4_attitude_errors,
+    "fig5_weights": fig5_weights,
+    "fig6_costs": lambda res: _per_uav(res, "cost_V", "V", "Cost V_i = eᵀe + UᵀU", log=True),
+    "fig7_adaptive": lambda res: _per_uav(res, "psi_hat", "Ψ̂", "Adaptive laws Ψ̂_i"),
+}
+"""The paper-style figures of a run by file stem, each a function Result → Figure."""
+
+
+def run_figures(res: "Result", names: Sequence[str] | None = None) -> dict[str, Figure]:
+    """The paper-style figures of one run, by file stem (`FIGURES`, all by default, else
+    those named): matplotlib Figures, drawn without pyplot and written nowhere."""
     if res.log is None:
         raise ValueError("figures need a time series (sim.log_every > 0)")
-    return {
-        "fig3_position_errors": fig3_position_errors(res),
-        "fig4_attitude_errors": fig4_attitude_errors(res),
-        "fig5_weights": fig5_weights(res),
-        "fig6_costs": _per_uav(res, "cost_V", "V", "Cost V_i = eᵀe + UᵀU", log=True),
-        "fig7_adaptive": _per_uav(res, "psi_hat", "Ψ̂", "Adaptive laws Ψ̂_i"),
-    }
+    return {name: FIGURES[name](res) for name in (FIGURES if names is None else names)}
 
 
-def save_figures(res: "Result", out_dir: str | Path) -> list[str]:
-    """Write run_figures(res) as <stem>.png into out_dir (made if missing); their paths."""
+def save_figures(
+    res: "Result", out_dir: str | Path, names: Sequence[str] | None = None
+) -> list[str]:
+    """Write run_figures(res, names) as <stem>.png into out_dir (made if missing); their
+    paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for stem, fig in run_figures(res).items():
-        fig.savefig(out / f"{stem}.png", dpi=110)
+    for stem, fig in run_figures(res, names).items():
+        fig.savefig(out / f"{stem}.png", dpi=110, pil_kwargs={"compress_level": 3})
         paths.append(str(out / f"{stem}.png"))
     return paths

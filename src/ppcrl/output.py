@@ -21,6 +21,7 @@ from ppcrl.engine import preflight
 from ppcrl.engine.preflight import Estimate
 from ppcrl.engine.simulate import simulate
 from ppcrl.errors import ScenarioError, printable
+from ppcrl.forked import Job
 from ppcrl.result import Result
 from ppcrl.scenario import load_scenario, scenario_toml
 from ppcrl.scenario.load import Overrides
@@ -196,6 +197,11 @@ def run_to_dir(
     return {**res.metrics, "out": str(out), "held": held}
 
 
+#: the figures a second process draws while this one writes the rest (their cost balanced
+#: against the time series, the other figures, the 3-D views and the Tacview file)
+CHILD_FIGURES = ("fig3_position_errors", "fig4_attitude_errors", "fig6_costs")
+
+
 def write_outputs(
     res: Result,
     scenario: Scenario,
@@ -208,18 +214,31 @@ def write_outputs(
     slow one."""
     write_metrics(tmp / "metrics.json", res.metrics)
     (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
-    if res.log is not None and res.finite.any():
-        stage("writing the time series")
+    if res.log is None or not res.finite.any():
+        return
+    job = None
+    if opts.figures:
+        from ppcrl.figures import save_figures
+
+        stage("drawing the figures, writing the time series")
+        # a share of the figures drawn by a second process meanwhile (on Linux; see forked)
+        job = Job(lambda: save_figures(res, tmp / "figures", CHILD_FIGURES))
+    try:
         write_timeseries(res, tmp / "timeseries.parquet")
-        if opts.figures:
-            stage("drawing the figures")
-            res.save_figures(tmp / "figures")
-            stage("drawing the 3-D views")
-            write_views(res, tmp)
         if opts.acmi:
-            stage("writing the Tacview file")
             name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
             write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
+        if job is not None:
+            from ppcrl.figures import FIGURES, save_figures
+
+            save_figures(res, tmp / "figures", [f for f in FIGURES if f not in CHILD_FIGURES])
+            write_views(res, tmp)
+            stage("drawing the figures")
+            job.join()
+    except BaseException:
+        if job is not None:
+            job.cancel()
+        raise
 
 
 def redraw(run_dir: Path) -> list[str]:

@@ -39,9 +39,27 @@ def write_timeseries(res: Result, path: Path) -> None:
 
     from ppcrl.result import unit
 
-    table = pa.table(res.columns())
+    cols = res.columns()
+    table = pa.Table.from_arrays([_arrow(v) for v in cols.values()], names=list(cols))
     units = {c: unit(c) for c in table.column_names}
     pq.write_table(table.replace_schema_metadata({b"units": json.dumps(units).encode()}), path)
+
+
+def _arrow(values: np.ndarray) -> Any:
+    """A float64 or int64 column as an Arrow array over the same memory, NaN as null (an
+    absent UAV's values are missing, as pandas writes them). Built from buffers: pyarrow's
+    array constructors import pandas (0.7 s) to ask whether the input is a Series."""
+    import pyarrow as pa
+
+    a = np.ascontiguousarray(values)
+    kind = {"f": pa.float64(), "i": pa.int64()}[a.dtype.kind]
+    a = a.astype(np.float64 if a.dtype.kind == "f" else np.int64, copy=False)
+    missing = np.isnan(a) if a.dtype.kind == "f" else np.zeros(a.size, dtype=bool)
+    valid = None
+    nulls = int(missing.sum())
+    if nulls:
+        valid = pa.py_buffer(np.packbits(~missing, bitorder="little"))
+    return pa.Array.from_buffers(kind, a.size, [valid, pa.py_buffer(a)], null_count=nulls)
 
 
 #: above this many followers the per-UAV metrics go to per_uav.parquet, not metrics.json
