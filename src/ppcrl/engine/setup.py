@@ -140,8 +140,7 @@ def _closest(
     every pair is tried; above, a k-d tree finds the candidates (O(n log n))."""
     n = points.shape[0]
     if n <= BRUTE_MAX:
-        i, j = np.triu_indices(n, 1)
-        close = np.column_stack([i, j])
+        close = np.column_stack(np.triu_indices(n, 1))
     else:
         from scipy.spatial import cKDTree
 
