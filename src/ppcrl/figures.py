@@ -52,7 +52,9 @@ def _finish(fig: Figure) -> Figure:
 
 def _grid(n: int, title: str, height: float = 2.4) -> tuple[Figure, list]:
     fig = Figure(figsize=(8, height * n))
-    axes = [fig.add_subplot(n, 1, j + 1) for j in range(n)]
+    # one time axis: the panels above the last one carry no x tick labels (a third of the
+    # drawing time goes to tick labels)
+    axes = list(fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0])
     fig.suptitle(title)
     return fig, axes
 
