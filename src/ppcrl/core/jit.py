@@ -1,6 +1,7 @@
 """The one place that decides how core functions are compiled."""
 
 import hashlib
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -95,43 +96,71 @@ jit_internal = compiled(**_INLINE, no_cpython_wrapper=True, no_cfunc_wrapper=Tru
 
 
 def _install_core_cache_stamp() -> None:
-    """Make every cached core function depend on all of `ppcrl.core`'s sources.
+    """Key every cached ppcrl function by the content of its sources, not by their path.
 
-    Numba stamps a cache entry with its own source file only, and a compiled caller embeds
-    its callees: after editing, say, funnel.py, a cached kernel would silently keep the old
-    funnel. Here the stamp of each function defined in this directory is a hash of every
-    module in it, so any edit recompiles what depends on it. (Private Numba API; without
-    it caching works as before.)
+    Numba stamps a cache entry with its own source file's time and size and files it
+    under a folder named after that file's absolute path. Two consequences, both mended
+    here (private Numba API; without it caching works as Numba does):
+
+    - a compiled caller embeds its callees: after editing, say, funnel.py, a cached kernel
+      would silently keep the old funnel. So the stamp of a function defined in
+      `ppcrl/core` is a hash of every module there, and that of one elsewhere in ppcrl
+      (engine, plants: few, small) a hash of every module of the package; any edit
+      recompiles what may depend on it.
+    - a new clone, worktree or virtual environment compiled everything again (≈ 5 min of
+      the test suite on a 2-vCPU VM). The folder is now named after the package folder
+      (`ppcrl-core`, `ppcrl-engine`, …), so identical sources share their entries wherever
+      they lie; entries of other sources are told apart by the stamp and replaced.
     """
     try:
         from numba.core import caching
     except ImportError:  # pragma: no cover
         return
     core = Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for p in sorted(core.glob("*.py")):
-        h.update(p.name.encode())
-        h.update(p.read_bytes())
-    stamp = h.hexdigest()
+    package = core.parent
+    stamps = {core: _tree_hash(core, core.glob("*.py"))}
 
-    class _CoreStamp:
+    def stamp_of(folder: Path) -> str:
+        key = core if folder == core else package
+        if key not in stamps:  # the whole package, on the first function outside core
+            stamps[key] = _tree_hash(package, package.rglob("*.py"))
+        return stamps[key]
+
+    class _ContentStamp:
+        _py_file: str  # set by the locator this is mixed into
+
         def get_source_stamp(self) -> str:
-            return stamp
+            return stamp_of(Path(self._py_file).resolve().parent)
+
+        @classmethod
+        def get_suitable_cache_subpath(cls, py_file: str) -> str:
+            rel = Path(py_file).resolve().parent.relative_to(package)
+            return "-".join(("ppcrl", *rel.parts))
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            if Path(py_file).resolve().parent != core:
-                return None
+            folder = Path(py_file).resolve().parent
+            if folder != package and package not in folder.parents:
+                return None  # not ppcrl's: Numba's own locators
             return super().from_function(py_func, py_file)  # type: ignore[misc]  # mixin: the locator is the next base
 
     try:
         bases = [caching.UserProvidedCacheLocator, caching.InTreeCacheLocator]
-        classes = [type(f"Core{b.__name__}", (_CoreStamp, b), {}) for b in bases]
+        classes = [type(f"Ppcrl{b.__name__}", (_ContentStamp, b), {}) for b in bases]
         locs = caching.CacheImpl._locator_classes
-        if not any(getattr(c, "__name__", "").startswith("Core") for c in locs):
+        if not any(getattr(c, "__name__", "").startswith("Ppcrl") for c in locs):
             locs[:0] = classes  # type: ignore[assignment]  # Numba's list of locator classes
     except AttributeError:  # pragma: no cover - another Numba layout
         return
+
+
+def _tree_hash(root: Path, files: Iterable[Path]) -> str:
+    """sha256 over the files' paths (relative to root) and bytes, in sorted order."""
+    h = hashlib.sha256()
+    for p in sorted(files):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()
 
 
 _install_core_cache_stamp()
