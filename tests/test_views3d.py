@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from ppcrl.viewer import POINT_BUDGET, write_trajectories_html
+from ppcrl.viewer import POINT_BUDGET, RING_BUDGET, write_trajectories_html
 from ppcrl.views3d import plot_trajectories_png
 
 
@@ -88,8 +88,17 @@ def test_html_positions_are_the_logged_ones_east_north_up(tmp_path):
 
 def test_html_thins_1000_uavs_within_its_budget(tmp_path):
     t, pos, names = _swarm(1001, steps=600)
+    ref, zeta = pos + 0.5, np.full_like(pos, 2.0)
+    ref[:, 0], zeta[:, 0] = np.nan, np.nan
     out = write_trajectories_html(
-        tmp_path / "big.html", t=t, positions=pos, names=names, max_uavs=300, max_frames=200
+        tmp_path / "big.html",
+        t=t,
+        positions=pos,
+        names=names,
+        max_uavs=300,
+        max_frames=200,
+        references=ref,
+        funnels=zeta,
     )
     html = out.read_text(encoding="utf-8")
     data = _data(html)
@@ -99,6 +108,8 @@ def test_html_thins_1000_uavs_within_its_budget(tmp_path):
     assert rows == POINT_BUDGET // 301 and data["frames"] == list(range(rows))
     assert sum(len(tr["p"]) // 3 for tr in data["traces"]) <= POINT_BUDGET
     assert {tr["group"] for tr in data["traces"][:-1]} == {"followers"}  # one legend entry
+    assert len(data["tubes"]) == 300 and not data["tubes_on"]  # there, hidden at first
+    assert sum(len(tb["c"]) // 3 for tb in data["tubes"]) <= RING_BUDGET
     assert out.stat().st_size < 1_000_000
     assert [p.name for p in tmp_path.iterdir()] == ["big.html"]
 

@@ -9,8 +9,9 @@ follower's funnel: the box |ω| < ζ around its slot, cut across the slot's dire
 at evenly spaced instants and joined along the path (a tube).
 
 The data travels as JSON inside the page: positions in metres rounded to 1 cm, funnel
-half-widths to 1 mm, times to 1 ms; at most ``POINT_BUDGET`` trajectory samples in all, so
-a page stays well under 1 MB whatever the formation's size.
+half-widths to 1 mm, times to 1 ms; at most ``POINT_BUDGET`` trajectory samples and
+``RING_BUDGET`` funnel cross-sections in all, so a page stays under 1 MB whatever the
+formation's size.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy.typing as npt
 from ppcrl.atomic import write_bytes
 from ppcrl.trajectories import MAX_LEGEND_UAVS, even_indices, palette, prepare, title
 
-POINT_BUDGET = 30_000
+POINT_BUDGET = 24_000
 """Trajectory samples in one page at most (all traces together)."""
 
 MAX_ROWS = 2000
@@ -37,6 +38,9 @@ MAX_ROWS = 2000
 
 TUBE_RINGS = 120
 """Funnel cross-sections drawn per follower at most."""
+
+RING_BUDGET = 4_800
+"""Funnel cross-sections in one page at most (all followers together)."""
 
 
 def write_trajectories_html(
@@ -110,7 +114,7 @@ def write_trajectories_html(
     tubes = []
     if references is not None and funnels is not None:
         ref, zeta = _funnel_arrays(references, funnels, pos.shape)
-        rings = even_indices(tt.size, TUBE_RINGS)
+        rings = even_indices(tt.size, max(2, min(TUBE_RINGS, RING_BUDGET // len(shown))))
         for i, j in enumerate(shown):
             c, h = ref[rings, j][:, [1, 0, 2]], zeta[rings, j][:, [1, 0, 2]]
             ok = np.isfinite(c).all(axis=1) & np.isfinite(h).all(axis=1)
