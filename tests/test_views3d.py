@@ -179,3 +179,13 @@ def test_html_names_each_follower_and_fills_the_page(tmp_path):
     data = _data(html.read_text())
     assert {tr["group"] for tr in data["traces"]} == {*names[1:], "leader"}
     assert "100vh" in html.read_text() and "function hover(" in html.read_text()
+
+
+def test_html_of_a_leader_alone(tmp_path):
+    t, pos, names = _swarm(1)
+    none = np.full_like(pos, np.nan)
+    html = write_trajectories_html(
+        tmp_path / "v.html", t=t, positions=pos, names=names, references=none, funnels=none
+    )
+    data = _data(html.read_text())
+    assert [tr["name"] for tr in data["traces"]] == ["UAV0 (leader)"] and data["tubes"] == []

@@ -114,7 +114,7 @@ def write_trajectories_html(
     tubes = []
     if references is not None and funnels is not None:
         ref, zeta = _funnel_arrays(references, funnels, pos.shape)
-        rings = even_indices(tt.size, max(2, min(TUBE_RINGS, RING_BUDGET // len(shown))))
+        rings = even_indices(tt.size, max(2, min(TUBE_RINGS, RING_BUDGET // max(1, len(shown)))))
         for i, j in enumerate(shown):
             c, h = ref[rings, j][:, [1, 0, 2]], zeta[rings, j][:, [1, 0, 2]]
             ok = np.isfinite(c).all(axis=1) & np.isfinite(h).all(axis=1)
