@@ -178,7 +178,10 @@ def test_html_names_each_follower_and_fills_the_page(tmp_path):
     html = write_trajectories_html(tmp_path / "v.html", t=t, positions=pos, names=names)
     data = _data(html.read_text())
     assert {tr["group"] for tr in data["traces"]} == {*names[1:], "leader"}
-    assert "100vh" in html.read_text() and "function hover(" in html.read_text()
+    text = html.read_text()
+    assert "100vh" in text and "function hover(" in text
+    # one scale on all three axes: each coordinate divided by the same half-extent
+    assert all(f"({c} - mid[{k}]) / half" in text for k, c in enumerate("enu"))
 
 
 def test_html_of_a_leader_alone(tmp_path):

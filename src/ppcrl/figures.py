@@ -52,8 +52,7 @@ def _finish(fig: Figure) -> Figure:
 
 def _grid(n: int, title: str, height: float = 2.4) -> tuple[Figure, list]:
     fig = Figure(figsize=(8, height * n))
-    # one time axis: the panels above the last one carry no x tick labels (a third of the
-    # drawing time goes to tick labels)
+    # one time axis: only the bottom panel carries x tick labels
     axes = list(fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0])
     fig.suptitle(title)
     return fig, axes

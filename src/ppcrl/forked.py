@@ -1,7 +1,7 @@
 """Work done in a forked child while this process does other work (the run's outputs use
 both cores: the child draws some figures while this process writes the rest).
 
-On Linux `start(fn)` forks: the child runs fn() and leaves with os._exit (no atexit
+On Linux `Job(fn)` forks: the child runs fn() and leaves with os._exit (no atexit
 handler, no buffered output flushed twice); its failure comes back as the exception's
 type and text through a pipe, and `join()` raises it as `ChildFailed`. Elsewhere (no
 safe fork) fn runs in this process at `join()`. `cancel()` stops and reaps a child that

@@ -218,7 +218,7 @@ def write_outputs(
         return
     job = None
     if opts.figures:
-        from ppcrl.figures import save_figures
+        from ppcrl.figures import FIGURES, save_figures
 
         stage("drawing the figures, writing the time series")
         # a share of the figures drawn by a second process meanwhile (on Linux; see forked)
@@ -229,8 +229,6 @@ def write_outputs(
             name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
             write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
         if job is not None:
-            from ppcrl.figures import FIGURES, save_figures
-
             save_figures(res, tmp / "figures", [f for f in FIGURES if f not in CHILD_FIGURES])
             write_views(res, tmp)
             stage("drawing the figures")

@@ -1,4 +1,4 @@
-"""What both 3-D views take, checked and thinned (no plotting library here).
+"""What both 3-D views take, checked and thinned, and their colours and title.
 
 ``t`` (T,) seconds, ``positions`` (T, M, 3) local metres with columns north, east, up, and
 ``names`` (M strings); ``leader_index`` picks the leader (usually the virtual leader). A
@@ -14,20 +14,6 @@ import numpy.typing as npt
 
 MAX_LEGEND_UAVS = 12
 """Above this many drawn UAVs the legend lists no individual followers."""
-
-TAB10 = (
-    "#1f77b4",
-    "#ff7f0e",
-    "#2ca02c",
-    "#d62728",
-    "#9467bd",
-    "#8c564b",
-    "#e377c2",
-    "#7f7f7f",
-    "#bcbd22",
-    "#17becf",
-)
-"""matplotlib's tab10 colours, in order."""
 
 
 def prepare(
@@ -72,15 +58,11 @@ def even_indices(n: int, k: int) -> np.ndarray:
 
 def palette(n: int) -> list[tuple[float, float, float, float]]:
     """n RGBA colours: matplotlib's tab10 up to 10, else evenly along turbo."""
-    if n <= 10:
-        return [
-            (int(h[1:3], 16) / 255, int(h[3:5], 16) / 255, int(h[5:7], 16) / 255, 1.0)
-            for h in TAB10[:n]
-        ]
     from matplotlib import colormaps
 
-    cmap = colormaps["turbo"]
-    return [cmap(x) for x in np.linspace(0.05, 0.95, n)]
+    if n <= 10:
+        return [colormaps["tab10"](i) for i in range(n)]
+    return [colormaps["turbo"](x) for x in np.linspace(0.05, 0.95, n)]
 
 
 def title(n_followers: int, n_shown: int) -> str:
