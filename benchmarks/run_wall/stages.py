@@ -1,11 +1,15 @@
-"""Where a warm `ppcrl run paper` spends its wall time, stage by stage, in one process.
+"""Where a warm `ppcrl run paper` spends its wall time, stage by stage.
 
     python benchmarks/run_wall/stages.py [--repeats 3]
 
-Each repeat is a fresh interpreter (the imports are part of what a user waits for); the
-stages are those of `ppcrl.output.run_to_dir`, in its order, with the forked child's
-figures timed inside the child. Prints the median of each stage over the repeats and
-the CPU model. Run bench_run_wall.py first if the Numba cache may be empty.
+Each repeat is a fresh interpreter (the imports are part of what a user waits for) that
+does what `ppcrl run` does, in its order: the drawer forked first (`ppcrl.drawer`), then
+the engine imported, the scenario loaded and checked, the run simulated and handed to
+the drawer, the time series and Tacview file written, the drawer waited for. Each line
+is the time since the one before it (this process's stages), and the drawer's own
+stages, timed inside it, as the moments they ended (seconds since the start). Prints the
+median of each over the repeats and the CPU model. Run bench_run_wall.py first if the
+Numba cache may be empty.
 """
 
 import argparse
@@ -15,37 +19,39 @@ import subprocess
 import sys
 
 STAGES = r"""
-import json, sys, tempfile, time
+import json, os, sys, tempfile, time
 t0 = last = time.perf_counter()
 out = {}
 def lap(name):
     global last
     now = time.perf_counter(); out[name] = now - last; last = now
 from pathlib import Path
-import ppcrl.output as O
 from ppcrl.cli import app
-lap("imports")
-sc, _ = O.prepare("paper", None, None, O.RunOptions()); lap("load and check")
-res = O.simulate(sc); lap("simulate")
+from ppcrl import drawer
+read, write = os.pipe()
+def ready():
+    drawer._ready(); os.write(write, f"ready {time.perf_counter() - t0}\n".encode())
+def work(payload):
+    os.write(write, f"given {time.perf_counter() - t0}\n".encode())
+    drawer._work(payload); os.write(write, f"drawn {time.perf_counter() - t0}\n".encode())
+job = drawer.Standby(ready, work)
+lap("python, the CLI, the drawer forked")
+import ppcrl.output as O
+lap("the engine imported")
+sc, _ = O.prepare("paper", None, None, O.RunOptions()); lap("scenario loaded and checked")
+res = O.simulate(sc); lap("simulated")
 d = Path(tempfile.mkdtemp())
 O.write_metrics(d / "metrics.json", res.metrics)
-from ppcrl.figures import FIGURES, save_figures
-from ppcrl.forked import Job
-from ppcrl.writers import write_acmi_file, write_timeseries, write_views
-lap("matplotlib import")
-read, write = __import__("os").pipe()
-def child():
-    t = time.perf_counter(); save_figures(res, d / "figures", O.CHILD_FIGURES)
-    __import__("os").write(write, str(time.perf_counter() - t).encode())
-job = Job(child)
-write_timeseries(res, d / "timeseries.parquet"); lap("time series (Parquet)")
-write_acmi_file(res, d / "flight.acmi", 20.0, False); lap("Tacview file")
-save_figures(res, d / "figures", [f for f in FIGURES if f not in O.CHILD_FIGURES])
-lap("figures drawn here")
-write_views(res, d); lap("3-D PNG and page")
-job.join(); lap("waiting for the child")
-out["figures in the child (parallel)"] = float(__import__("os").read(read, 64))
+job.give((res, d)); lap("handed to the drawer")
+O.write_timeseries(res, d / "timeseries.parquet"); lap("time series (Parquet)")
+O.write_acmi_file(res, d / "flight.acmi", 20.0, False); lap("Tacview file")
+job.join(); lap("waiting for the drawer")
 out["total"] = time.perf_counter() - t0
+os.close(write)
+with os.fdopen(read) as marks:
+    for line in marks:
+        what, at = line.split()
+        out[f"drawer {what} at"] = float(at)
 print(json.dumps(out))
 """
 
@@ -70,7 +76,7 @@ def main() -> None:
     for name in runs[0]:
         values = [r[name] for r in runs]
         print(
-            f"{name:34s} {statistics.median(values):6.2f} s  "
+            f"{name:36s} {statistics.median(values):6.2f} s  "
             f"({' '.join(f'{v:.2f}' for v in values)})"
         )
 

@@ -136,6 +136,10 @@ def run(
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip figures")] = False,
 ) -> None:
     """Simulate a scenario and write metrics, time series, figures and a Tacview file."""
+    from ppcrl import drawer
+
+    # forked before the engine is imported: it imports matplotlib meanwhile (ppcrl.drawer)
+    figures = None if no_figures else drawer.start()
     from ppcrl.output import RunOptions, run_to_dir
 
     opts = RunOptions(
@@ -151,6 +155,7 @@ def run(
             console=console,
             unset=unset or [],
             on_warning=warn,
+            drawer=figures,
         )
     except ScenarioError as err:
         raise fail(err) from None

@@ -1,5 +1,6 @@
 """Paper-style figures of one run (analogues of Figs 3–7), matplotlib without pyplot state."""
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -7,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 if TYPE_CHECKING:
     from ppcrl.result import Result
@@ -112,6 +114,9 @@ def fig5_weights(res: "Result") -> Figure:
     return fig
 
 
+_PLAIN = FuncFormatter(lambda value, _pos: f"{value:g}")
+
+
 def _per_uav(res: "Result", name: str, label: str, title: str, log: bool = False) -> Figure:
     t, keep = res.t, _drawn(res)
     y = res.series(name)
@@ -121,6 +126,7 @@ def _per_uav(res: "Result", name: str, label: str, title: str, log: bool = False
         ax.plot(t[keep], y[keep, i], lw=1, color=f"C{i % 10}")
         if log:
             ax.set_yscale("symlog", linthresh=1e-3)
+            ax.yaxis.set_major_formatter(_PLAIN)  # 0.001, 1, 100: no mathtext to typeset
         ax.set_ylabel(f"{label}{i + 1}")
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t (s)")
@@ -157,3 +163,17 @@ def save_figures(
         fig.savefig(out / f"{stem}.png", dpi=110, pil_kwargs={"compress_level": 3})
         paths.append(str(out / f"{stem}.png"))
     return paths
+
+
+def warm_up() -> None:
+    """Draw a small figure into memory, so that the fonts are loaded and the first glyphs
+    rendered before a run's figures are (a process that draws them later waits less)."""
+    fig = Figure(figsize=(2, 2))
+    ax = fig.add_subplot()
+    ax.plot([0.0, 1.0], [0.0, 1.0], lw=1, label="UAV 1")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("ω_x (m)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.suptitle("warm-up")
+    fig.savefig(io.BytesIO(), format="png", dpi=50)

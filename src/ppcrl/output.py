@@ -21,7 +21,7 @@ from ppcrl.engine import preflight
 from ppcrl.engine.preflight import Estimate
 from ppcrl.engine.simulate import simulate
 from ppcrl.errors import ScenarioError, printable
-from ppcrl.forked import Job
+from ppcrl.forked import Standby
 from ppcrl.result import Result
 from ppcrl.scenario import load_scenario, scenario_toml
 from ppcrl.scenario.load import Overrides
@@ -153,23 +153,35 @@ def run_to_dir(
     console: Console | None = None,
     unset: Sequence[str] = (),
     on_warning: Callable[[list[str]], None] | None = None,
+    drawer: Standby | None = None,
 ) -> dict[str, Any]:
     """Load, simulate and write DIR (metrics.json, scenario.toml, time series, figures, ACMI).
 
     out: the run folder (see `ppcrl.run_folder` for what it may be); None for a fresh
     runs/<scenario>-<controller>-<n>. The metrics returned carry "out", the folder written.
+    drawer: a `ppcrl.drawer.start()` forked earlier (the CLI forks it before importing
+    this module), owned from here on; None starts one now when there are figures to draw.
 
     Raises ScenarioError before anything is written (input, memory, --out); a diverged run
     is still written. Interrupted (an exception, Ctrl-C, SIGTERM through the CLI), it leaves
     nothing of its own behind.
     """
     opts = options or RunOptions()
-    scenario, est = prepare(name_or_path, controller, overrides, opts, unset)
-    if on_warning is not None:
-        on_warning(suspicious(scenario, opts.acmi_rate_hz if opts.acmi else None))
-    kind = scenario.controller.kind
-    out = run_folder.default_out(scenario.name, kind) if out is None else Path(out)
-    spot = run_folder.reserve(out)
+    if drawer is None and opts.figures:
+        from ppcrl.drawer import start
+
+        drawer = start()  # imports and warms up while the run is loaded and simulated
+    try:
+        scenario, est = prepare(name_or_path, controller, overrides, opts, unset)
+        if on_warning is not None:
+            on_warning(suspicious(scenario, opts.acmi_rate_hz if opts.acmi else None))
+        kind = scenario.controller.kind
+        out = run_folder.default_out(scenario.name, kind) if out is None else Path(out)
+        spot = run_folder.reserve(out)
+    except BaseException:
+        if drawer is not None:
+            drawer.cancel()
+        raise
     tmp = spot.tmp
     try:
         if console is not None and est.seconds > 30:
@@ -181,9 +193,11 @@ def run_to_dir(
         with _status(console, "compiling or loading the engine, then simulating") as stage:
             res = simulate(scenario)
             res.metrics["provenance"] = provenance.record(kind, scenario.sim.seed)
-            write_outputs(res, scenario, tmp, opts, stage)
+            write_outputs(res, scenario, tmp, opts, stage, drawer)
         run_folder.put_in_place(spot)
     except BaseException:
+        if drawer is not None:
+            drawer.cancel()  # before the folder goes: nothing of it is written after
         run_folder.discard(spot)
         raise
     if console is not None:
@@ -197,45 +211,45 @@ def run_to_dir(
     return {**res.metrics, "out": str(out), "held": held}
 
 
-#: the figures a second process draws while this one writes the rest (their cost balanced
-#: against the time series, the other figures, the 3-D views and the Tacview file)
-CHILD_FIGURES = ("fig3_position_errors", "fig4_attitude_errors", "fig6_costs")
-
-
 def write_outputs(
     res: Result,
     scenario: Scenario,
     tmp: Path,
     opts: RunOptions,
     stage: Callable[[str], None] = lambda text: None,
+    drawer: Standby | None = None,
 ) -> None:
     """The files of a run folder into `tmp`: metrics.json, scenario.toml, the time series,
     the figures and 3-D views, the Tacview file (as `opts` asks); stage(text) before each
-    slow one."""
-    write_metrics(tmp / "metrics.json", res.metrics)
-    (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
-    if res.log is None or not res.finite.any():
-        return
-    job = None
-    if opts.figures:
-        from ppcrl.figures import FIGURES, save_figures
-
-        stage("drawing the figures, writing the time series")
-        # a share of the figures drawn by a second process meanwhile (on Linux; see forked)
-        job = Job(lambda: save_figures(res, tmp / "figures", CHILD_FIGURES))
+    slow one. The figures and views are drawn by `drawer` (`ppcrl.drawer.start()`, owned
+    from here on; one is started when None) while this process writes the rest."""
+    if drawer is not None and not opts.figures:
+        drawer.cancel()
+        drawer = None
     try:
+        write_metrics(tmp / "metrics.json", res.metrics)
+        (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
+        if res.log is None or not res.finite.any():
+            if drawer is not None:
+                drawer.cancel()
+            return
+        if opts.figures:
+            if drawer is None:
+                from ppcrl.drawer import start
+
+                drawer = start()
+            stage("drawing the figures, writing the time series")
+            drawer.give((res, tmp))
         write_timeseries(res, tmp / "timeseries.parquet")
         if opts.acmi:
             name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
             write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
-        if job is not None:
-            save_figures(res, tmp / "figures", [f for f in FIGURES if f not in CHILD_FIGURES])
-            write_views(res, tmp)
+        if drawer is not None:
             stage("drawing the figures")
-            job.join()
+            drawer.join()
     except BaseException:
-        if job is not None:
-            job.cancel()
+        if drawer is not None:
+            drawer.cancel()
         raise
 
 
