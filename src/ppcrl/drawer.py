@@ -21,7 +21,7 @@ SECOND = ("fig6_costs", "fig7_adaptive")
 
 def _ready() -> None:
     """Import what the payload unpickles into and what draws it; render a first figure."""
-    import ppcrl.engine.setup
+    import ppcrl.engine.resolved
     import ppcrl.result
     import ppcrl.scenario.schema
     import ppcrl.viewer
