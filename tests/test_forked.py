@@ -149,16 +149,21 @@ def test_a_rejected_run_leaves_no_drawer_behind(tmp_path: Path) -> None:
 
 
 def test_a_run_folder_is_the_same_forked_or_not(tmp_path: Path, monkeypatch) -> None:
-    """The outputs do not depend on which process drew which figure (nor on the Result
-    having been pickled to the drawer)."""
-    from ppcrl import drawer, forked
+    """The outputs do not depend on which process drew which figure, nor on the Result
+    having been pickled to the drawer forked before the run (a), shared with a child
+    forked after it (b, a time series above PICKLE_MAX_BYTES) or drawn in this process (c)."""
+    from ppcrl import drawer, forked, output
     from ppcrl.output import RunOptions, run_to_dir
 
     opts = RunOptions(acmi=False)
-    run_to_dir("paper", tmp_path / "a", overrides=["sim.duration=2"], options=opts)
+    run = dict(overrides=["sim.duration=2"], options=opts)
+    run_to_dir("paper", tmp_path / "a", **run)
+    with monkeypatch.context() as m:
+        m.setattr(output, "PICKLE_MAX_BYTES", 0)
+        run_to_dir("paper", tmp_path / "b", **run)
     monkeypatch.setattr(forked.Job.__init__, "__defaults__", (False,))
     monkeypatch.setattr(drawer.start, "__defaults__", (False,))
-    run_to_dir("paper", tmp_path / "b", overrides=["sim.duration=2"], options=opts)
+    run_to_dir("paper", tmp_path / "c", **run)
     files = sorted(
         p.relative_to(tmp_path / "a")
         for p in (tmp_path / "a").rglob("*")
@@ -166,4 +171,5 @@ def test_a_run_folder_is_the_same_forked_or_not(tmp_path: Path, monkeypatch) -> 
     )
     assert len(files) == 7
     for f in files:
-        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+        for other in "bc":
+            assert (tmp_path / "a" / f).read_bytes() == (tmp_path / other / f).read_bytes(), f

@@ -21,7 +21,7 @@ from ppcrl.engine import preflight
 from ppcrl.engine.preflight import Estimate
 from ppcrl.engine.simulate import simulate
 from ppcrl.errors import ScenarioError, printable
-from ppcrl.forked import Standby
+from ppcrl.forked import Job, Standby
 from ppcrl.result import Result
 from ppcrl.scenario import load_scenario, scenario_toml
 from ppcrl.scenario.load import Overrides
@@ -222,10 +222,12 @@ def write_outputs(
     """The files of a run folder into `tmp`: metrics.json, scenario.toml, the time series,
     the figures and 3-D views, the Tacview file (as `opts` asks); stage(text) before each
     slow one. The figures and views are drawn by `drawer` (`ppcrl.drawer.start()`, owned
-    from here on; one is started when None) while this process writes the rest."""
+    from here on), or by a child forked now when it is None or the time series is large,
+    while this process writes the rest."""
     if drawer is not None and not opts.figures:
         drawer.cancel()
         drawer = None
+    drawing: Standby | Job | None = None
     try:
         write_metrics(tmp / "metrics.json", res.metrics)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario), encoding="utf-8")
@@ -234,23 +236,39 @@ def write_outputs(
                 drawer.cancel()
             return
         if opts.figures:
-            if drawer is None:
-                from ppcrl.drawer import start
-
-                drawer = start()
             stage("drawing the figures, writing the time series")
-            drawer.give((res, tmp))
+            drawing, drawer = _hand_over(res, tmp, drawer), None
         write_timeseries(res, tmp / "timeseries.parquet")
         if opts.acmi:
             name = "flight.zip.acmi" if opts.acmi_zip else "flight.acmi"
             write_acmi_file(res, tmp / name, opts.acmi_rate_hz, opts.acmi_zip)
-        if drawer is not None:
+        if drawing is not None:
             stage("drawing the figures")
-            drawer.join()
+            drawing.join()
     except BaseException:
-        if drawer is not None:
-            drawer.cancel()
+        for job in (drawer, drawing):
+            if job is not None:
+                job.cancel()
         raise
+
+
+#: a time series above this is not pickled to a drawer forked before the run: a child
+#: forked after it shares the Result with this process instead of a copy (B)
+PICKLE_MAX_BYTES = 64 * 2**20
+
+
+def _hand_over(res: Result, tmp: Path, drawer: Standby | None) -> Standby | Job:
+    """The drawing of `res` into `tmp` under way: given to `drawer` when there is one and
+    the time series is small, else (drawer cancelled) by a child forked now."""
+    from ppcrl.drawer import draw
+
+    size = sum(a.nbytes for a in (res.log, res.leader_log) if a is not None)
+    if drawer is not None and size <= PICKLE_MAX_BYTES:
+        drawer.give((res, tmp))
+        return drawer
+    if drawer is not None:
+        drawer.cancel()
+    return Job(lambda: draw(res, tmp))
 
 
 def redraw(run_dir: Path) -> list[str]:
