@@ -173,3 +173,23 @@ def test_a_run_folder_is_the_same_forked_or_not(tmp_path: Path, monkeypatch) -> 
     for f in files:
         for other in "bc":
             assert (tmp_path / "a" / f).read_bytes() == (tmp_path / other / f).read_bytes(), f
+
+
+@forks
+def test_a_join_interrupted_while_waiting_leaves_the_child_to_cancel(monkeypatch) -> None:
+    """Ctrl-C while join waits: the child is still known, so cancel kills and reaps it."""
+    from ppcrl import forked
+
+    job = Job(lambda: time.sleep(30))
+    pid = job._pid
+
+    def interrupted(*_: object) -> bytes:
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(forked.os, "read", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            job.join()
+    assert pid in _children()
+    job.cancel()
+    assert pid not in _children()

@@ -139,7 +139,7 @@ def run(
     from ppcrl import drawer
 
     # forked before the engine is imported: it imports matplotlib meanwhile (ppcrl.drawer)
-    figures = None if no_figures else drawer.start()
+    drawing = None if no_figures else drawer.start()
     from ppcrl.output import RunOptions, run_to_dir
 
     opts = RunOptions(
@@ -155,7 +155,7 @@ def run(
             console=console,
             unset=unset or [],
             on_warning=warn,
-            drawer=figures,
+            drawer=drawing,
         )
     except ScenarioError as err:
         raise fail(err) from None

@@ -11,7 +11,8 @@ is no longer wanted, so nothing it would still write outlives the caller's clean
 (imports, warm caches) while this process computes, then `give(payload)` sends the
 payload (pickled, by a writer thread, so this process goes on) and the child runs
 work(payload). A child whose parent dies is killed with it (Linux's parent-death signal),
-so a child's own children end with it too.
+so a child's own children end with it too; that signal follows the thread that forked,
+so fork from the thread that will join.
 """
 
 import contextlib
@@ -56,8 +57,9 @@ class Job:
             fn, self._fn = self._fn, None
             fn()
             return
-        pid, self._pid = self._pid, 0
-        _reap(pid, self._read)
+        status, report = _wait(self._pid, self._read)
+        self._pid = 0  # reaped: an interruption before this line leaves it to cancel()
+        _check(status, report)
 
     def cancel(self) -> None:
         """Stop the work if it is still running, and reap the child."""
@@ -119,8 +121,9 @@ class Standby:
                 work(self._payload[0])
             return
         self._close_task()
-        pid, self._pid = self._pid, 0
-        _reap(pid, self._read)
+        status, report = _wait(self._pid, self._read)
+        self._pid = 0
+        _check(status, report)
 
     def cancel(self) -> None:
         """Stop the child (and, through the parent-death signal, what it forked); reap it."""
@@ -135,8 +138,9 @@ class Standby:
     def _close_task(self) -> None:
         if self._writer is not None:
             self._writer.join()  # done, or ended by the broken pipe of a killed child
-        else:
+        elif self._task >= 0:
             os.close(self._task)
+        self._task = -1
 
 
 def _send(fd: int, data: bytes) -> None:
@@ -170,21 +174,30 @@ def _child(fn: Callable[[], object], report: int, parent: int) -> None:
         os._exit(code)
 
 
-def _reap(pid: int, read: int) -> None:
-    """Read the child's report to its end, reap it; ChildFailed if it failed."""
+def _wait(pid: int, read: int) -> tuple[int, bytes]:
+    """Read the child's report to its end, reap it, close `read`: (wait status, report)."""
     chunks = []
     while chunk := os.read(read, 4096):
         chunks.append(chunk)
-    os.close(read)
     _, status = os.waitpid(pid, 0)
+    os.close(read)
+    return status, b"".join(chunks)
+
+
+def _check(status: int, report: bytes) -> None:
+    """ChildFailed if the wait status says the child failed (its report as the message)."""
     if os.WIFSIGNALED(status):
         raise ChildFailed(f"ended by signal {os.WTERMSIG(status)}")
     if os.WEXITSTATUS(status) != 0:
-        raise ChildFailed(b"".join(chunks).decode(errors="replace") or "failed")
+        raise ChildFailed(report.decode(errors="replace") or "failed")
 
 
 def _kill(pid: int, read: int) -> None:
+    """Kill and reap the child, close `read`; each step may have been done already (a
+    join interrupted half-way)."""
     with contextlib.suppress(ProcessLookupError):  # it has just ended
         os.kill(pid, signal.SIGKILL)
-    os.waitpid(pid, 0)
-    os.close(read)
+    with contextlib.suppress(ChildProcessError):
+        os.waitpid(pid, 0)
+    with contextlib.suppress(OSError):
+        os.close(read)
