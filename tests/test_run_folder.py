@@ -308,6 +308,12 @@ def test_plot_redraws_a_run_folder(tmp_path: Path) -> None:
     from ppcrl.run_folder import ours
 
     assert ours(out)  # still a ppcrl run folder: a later run may replace it
+    drawn = tmp_path / "drawn"  # the same run with its figures drawn as it ran
+    assert runner.invoke(app, ["run", "paper", *QUICK[1:], "--out", str(drawn)]).exit_code == 0
+    files = sorted(p.relative_to(drawn) for p in drawn.rglob("*") if p.suffix in (".png", ".html"))
+    assert len(files) == 7
+    for f in files:  # redrawn from the folder's time series: the same bytes
+        assert (out / f).read_bytes() == (drawn / f).read_bytes(), f
     bad = runner.invoke(app, ["plot", str(tmp_path)])
     assert bad.exit_code == 2 and "is not a ppcrl run folder" in bad.output
 

@@ -27,7 +27,7 @@ from ppcrl.scenario import load_scenario, scenario_toml
 from ppcrl.scenario.load import Overrides
 from ppcrl.scenario.schema import Scenario
 from ppcrl.scenario.suspicious import suspicious
-from ppcrl.writers import write_acmi_file, write_metrics, write_timeseries, write_views
+from ppcrl.writers import write_acmi_file, write_metrics, write_timeseries
 
 
 @dataclass(frozen=True)
@@ -282,7 +282,9 @@ def redraw(run_dir: Path) -> list[str]:
     res = load_run(run_dir)
     if res.log is None or not res.finite.any():
         raise ScenarioError("run folder", f"{run_dir} has no time series to draw")
-    paths = res.save_figures(run_dir / "figures")
-    write_views(res, run_dir)
+    from ppcrl.drawer import draw
+    from ppcrl.figures import FIGURES
+
+    draw(res, run_dir)  # two processes, as a run draws them
     mark(run_dir)
-    return [*paths, str(run_dir / "figures" / "trajectories_3d.png")]
+    return [str(run_dir / "figures" / f"{stem}.png") for stem in (*FIGURES, "trajectories_3d")]
