@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench reproduce campaign clean
+.PHONY: run test lint bench reproduce campaign clean bytecode
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -14,12 +14,17 @@ $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install -q -e ".[campaign,test]"
 	touch $(STAMP)
 
+## ppcrl's own bytecode, as a wheel install writes it (the editable install does not, and
+## PYTHONDONTWRITEBYTECODE would have every start compile the sources again); quick when fresh
+bytecode: $(STAMP)
+	$(BIN)/python -m compileall -q src
+
 ## install and run the default scenario, writing runs/paper/
-run: $(STAMP)
+run: bytecode
 	$(BIN)/ppcrl run paper --out runs/paper
 
 ## install everything (every extra, test tools) and run the whole suite, no skips
-test: $(STAMP)
+test: bytecode
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
@@ -30,7 +35,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
-bench: $(STAMP)
+bench: bytecode
 	$(BIN)/ppcrl bench --json runs/bench.json
 
 reproduce: $(STAMP)

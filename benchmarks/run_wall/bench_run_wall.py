@@ -5,7 +5,10 @@
 Runs the installed `ppcrl run paper --out <temp>` in a fresh process `--repeats` times with
 the user's Numba cache (warm: the first run fills it if needed and is not counted), and
 with --cold also with an empty NUMBA_CACHE_DIR each time. Prints each wall time and the
-median, and the CPU model, since the figures depend on the machine.
+median, and the CPU model, since the figures depend on the machine. ppcrl's bytecode is
+written first (`compileall`, as a wheel install does and `make run` does; quick when
+fresh), so that PYTHONDONTWRITEBYTECODE or an editable install does not time the
+compilation of ppcrl's sources.
 """
 
 import argparse
@@ -45,6 +48,11 @@ def main() -> None:
     from ppcrl.bench.harness import cpu_model
 
     print(f"machine: {cpu_model()}, {os.cpu_count()} logical CPUs")
+    import compileall
+
+    import ppcrl
+
+    compileall.compile_dir(Path(ppcrl.__file__).parent, quiet=1)
     env = dict(os.environ)
     _once(env)  # fill the cache if it is empty
     warm = [_once(env) for _ in range(args.repeats)]
