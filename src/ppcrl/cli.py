@@ -6,6 +6,7 @@ run that left its funnel or came too close → 4, a campaign that did not finish
 chunk → 5. No user text is ever read as rich markup.
 """
 
+import gc
 import signal
 import sys
 from pathlib import Path
@@ -374,5 +375,12 @@ def _terminate(signum: int, frame: object) -> None:
 
 def main() -> None:
     """Console-script entry point."""
+    # fewer cyclic collections while the imports and the engine's start make many
+    # long-lived objects, and none at exit, where the memory goes back to the OS whole:
+    # ≈ 0.1 s of start-up and ≈ 0.3 s of interpreter teardown (docs/performance.md)
+    gc.set_threshold(10_000, 10, 10)
     signal.signal(signal.SIGTERM, _terminate)
-    app()
+    try:
+        app()
+    finally:
+        gc.freeze()
