@@ -8,8 +8,9 @@ the engine imported, the scenario loaded and checked, the run simulated and hand
 the drawer, the time series and Tacview file written, the drawer waited for. Each line
 is the time since the one before it (this process's stages), and the drawer's own
 stages, timed inside it, as the moments they ended (seconds since the start). Prints the
-median of each over the repeats and the CPU model. Run bench_run_wall.py first if the
-Numba cache may be empty.
+median of each over the repeats and the CPU model. The interpreter's teardown after the
+last stage (≈ 0.07 s with the CLI's gc.freeze()) is not counted. Run bench_run_wall.py
+first if the Numba cache may be empty.
 """
 
 import argparse
@@ -19,7 +20,8 @@ import subprocess
 import sys
 
 STAGES = r"""
-import json, os, sys, tempfile, time
+import gc, json, os, sys, tempfile, time
+gc.set_threshold(10_000, 10, 10)  # as ppcrl.cli.main
 t0 = last = time.perf_counter()
 out = {}
 def lap(name):
