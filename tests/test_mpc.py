@@ -112,7 +112,11 @@ def test_the_robustness_campaign_can_include_mpc(tmp_path: Path) -> None:
     )
     # one run per setting (30), 0.2 s each: solves at steps 0, 10 and 20
     text = text.replace("runs = 2000", "runs = 30").replace("chunk_size = 250", "chunk_size = 30")
-    text = text.replace("[set]\n", '[set]\n"sim.duration" = 0.2\n', 1)
+    # a 0.5 s horizon (5 blocks, the default's quarter): what is tested is the campaign's
+    # handling of the kind, not the plan's length
+    text = text.replace(
+        "[set]\n", '[set]\n"sim.duration" = 0.2\n"controller.mpc.horizon_s" = 0.5\n', 1
+    )
     for a, b in (("1.0", "0.05"), ("3.0", "0.1"), ("30.0", "0.15")):  # the switching times
         text = text.replace(f"at_s = {a}", f"at_s = {b}")
     spec = tmp_path / "robustness-mpc.toml"
